@@ -1,0 +1,100 @@
+"""The typed experiment spec: pydantic models, YAML load / dump, JSON Schema.
+
+    spec = load_spec("specs/flocking/ds-maddpg.yaml")   # raises SpecError on bad input
+    print(dump_spec(spec))                              # every default filled in
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from dsmarl.spec.env import EnvSpec, RewardSpec
+from dsmarl.spec.errors import SpecError, SpecIssue
+from dsmarl.spec.experiment import (
+    SPEC_VERSION,
+    BandSpec,
+    EvaluationSpec,
+    ExperimentSpec,
+    LoggingSpec,
+    PhaseSpec,
+)
+from dsmarl.spec.learner import LearnerSpec, NoiseSpec
+from dsmarl.spec.registry import (
+    backup_policies,
+    metrics,
+    register_backup_policy,
+    register_metric,
+)
+from dsmarl.spec.shield import BackupSpec, CategorySpec, SailrSpec, ShieldSpec, ThresholdSpec
+from dsmarl.spec.yaml_io import (
+    _locate,
+    dump_yaml,
+    import_plugins,
+    parse_yaml,
+    read_yaml,
+    validate_data,
+)
+
+__all__ = [
+    "SPEC_VERSION",
+    "BackupSpec",
+    "BandSpec",
+    "CategorySpec",
+    "EnvSpec",
+    "EvaluationSpec",
+    "ExperimentSpec",
+    "LearnerSpec",
+    "LoggingSpec",
+    "NoiseSpec",
+    "PhaseSpec",
+    "RewardSpec",
+    "SailrSpec",
+    "ShieldSpec",
+    "SpecError",
+    "SpecIssue",
+    "ThresholdSpec",
+    "backup_policies",
+    "dump_spec",
+    "load_spec",
+    "load_spec_text",
+    "metrics",
+    "register_backup_policy",
+    "register_metric",
+    "spec_schema",
+]
+
+
+def load_spec(path: str | Path) -> ExperimentSpec:
+    """Read, check and resolve a spec file; raise SpecError naming file, line and field."""
+    data, marks = read_yaml(path)
+    return _build(data, marks, str(path), Path(path).resolve().parent)
+
+
+def load_spec_text(text: str, source: str = "<string>") -> ExperimentSpec:
+    """As `load_spec`, from a YAML string (plugins resolve relative to the working directory)."""
+    data, marks = parse_yaml(text, source)
+    return _build(data, marks, source, Path.cwd())
+
+
+def _build(data: dict, marks: dict, source: str, base_dir: Path) -> ExperimentSpec:
+    if "spec_version" not in data:
+        raise SpecError(source, [SpecIssue(1, 1, "spec_version", f"missing spec_version; start the file with 'spec_version: {SPEC_VERSION}'")])
+    version = data["spec_version"]
+    if version != SPEC_VERSION or isinstance(version, bool):
+        from dsmarl import __version__
+
+        line, column = _locate(("spec_version",), marks)
+        raise SpecError(source, [SpecIssue(line, column, "spec_version", f"spec_version {version!r} cannot be read by dsmarl {__version__}, which reads spec_version {SPEC_VERSION}")])
+    import_plugins(data.get("plugins", []), base_dir, source, marks)
+    return validate_data(data, marks, ExperimentSpec, source)
+
+
+def dump_spec(spec: ExperimentSpec) -> str:
+    """The fully resolved spec as YAML; `load_spec_text(dump_spec(s)) == s`."""
+    return dump_yaml(spec.model_dump(mode="json"))
+
+
+def spec_schema() -> str:
+    """JSON Schema of the spec, with every field's description."""
+    return json.dumps(ExperimentSpec.model_json_schema(), indent=2)

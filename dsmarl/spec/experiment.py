@@ -1,0 +1,109 @@
+"""The whole experiment: one YAML file (DESIGN §7)."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import Field, model_validator
+
+from dsmarl.spec.base import SpecModel
+from dsmarl.spec.env import EnvSpec
+from dsmarl.spec.learner import LearnerSpec
+from dsmarl.spec.shield import ShieldSpec
+
+SPEC_VERSION = 1
+
+
+class BandSpec(SpecModel):
+    """The band of Eq. (1): rate <= lower loosens the threshold, rate > upper tightens it."""
+
+    lower: float = Field(ge=0, le=1, description="Th_lower: an unsafety rate at or below it lowers th_m.")
+    upper: float = Field(ge=0, le=1, description="Th_upper: an unsafety rate above it raises th_m.")
+
+    @model_validator(mode="after")
+    def _ordered(self) -> BandSpec:
+        if not self.lower < self.upper:
+            raise ValueError(f"lower ({self.lower}) must be < upper ({self.upper})")
+        return self
+
+
+class PhaseSpec(SpecModel):
+    """One phase of training: a shield mode for a number of episodes."""
+
+    mode: Literal["terminate", "intervene", "none"] = Field(
+        description="terminate (paper phase 1), intervene (phase 2) or none (no shield)."
+    )
+    episodes: int = Field(ge=1, description="Training episodes in this phase (scaled by --episodes-scale).")
+    band: BandSpec | None = Field(
+        None, description="Band of the threshold update in this phase; required by a dynamic shield."
+    )
+
+
+def _paper_schedule() -> list[PhaseSpec]:
+    return [
+        PhaseSpec(mode="terminate", episodes=50_000, band=BandSpec(lower=0.03, upper=0.06)),
+        PhaseSpec(mode="intervene", episodes=50_000, band=BandSpec(lower=0.015, upper=0.03)),
+    ]
+
+
+class EvaluationSpec(SpecModel):
+    """Evaluation of the greedy policy (no exploration noise)."""
+
+    episodes: int = Field(1000, ge=1, description="Episodes of the final evaluation.")
+    every_windows: int = Field(
+        20, ge=0, description="Periodic evaluation every this many windows; 0 disables it."
+    )
+    periodic_episodes: int = Field(100, ge=1, description="Episodes of each periodic evaluation.")
+
+
+class LoggingSpec(SpecModel):
+    """What a run writes besides metrics.csv and eval.json."""
+
+    checkpoint_every_windows: int = Field(
+        10, ge=1, description="Write a checkpoint every this many windows (and at the end)."
+    )
+    tensorboard: bool = Field(False, description="Also log to TensorBoard (needs tensorboard installed).")
+
+
+class ExperimentSpec(SpecModel):
+    """A DS-MARL experiment: task, learner, shield, phase schedule, evaluation and logging."""
+
+    spec_version: Literal[1] = Field(description="Version of the spec format; this release reads 1.")
+    name: str = Field(min_length=1, description="Name of the experiment (a run directory's default name).")
+    seed: int = Field(0, ge=0, description="Seed of every random stream of the run.")
+    threads: int | None = Field(
+        None, ge=1, description="Torch and numba threads; null: the free cores of the machine."
+    )
+    plugins: list[str] = Field(
+        default_factory=list,
+        description="Python modules (or .py files) imported before validation, to register user metrics.",
+    )
+    env: EnvSpec = Field(default_factory=EnvSpec, description="The flocking navigation task.")
+    learner: LearnerSpec = Field(default_factory=LearnerSpec, description="MADDPG / MATD3.")
+    shield: ShieldSpec = Field(default_factory=ShieldSpec, description="The shield and its categories.")
+    schedule: list[PhaseSpec] = Field(
+        default_factory=_paper_schedule,
+        min_length=1,
+        description="Training phases in order (paper: terminate 50,000 then intervene 50,000).",
+    )
+    evaluation: EvaluationSpec = Field(default_factory=EvaluationSpec, description="Evaluation.")
+    logging: LoggingSpec = Field(default_factory=LoggingSpec, description="Checkpoints and logs.")
+
+    @model_validator(mode="after")
+    def _shield_agrees_with_schedule(self) -> ExperimentSpec:
+        kind = self.shield.kind
+        for index, phase in enumerate(self.schedule):
+            where = f"schedule[{index}] (mode {phase.mode})"
+            if kind == "none" and phase.mode != "none":
+                raise ValueError(f"{where}: shield kind 'none' allows only phases with mode 'none'")
+            if kind == "sailr" and phase.mode == "terminate":
+                raise ValueError(f"{where}: SAILR intervenes; use mode 'intervene' or 'none'")
+            if kind == "dynamic" and phase.mode != "none" and phase.band is None:
+                raise ValueError(f"{where}: a dynamic shield needs a band {{lower, upper}} here")
+        if kind == "dynamic" and not self.shield.categories:
+            raise ValueError("shield: a dynamic shield needs at least one category")
+        return self
+
+    @property
+    def total_episodes(self) -> int:
+        return sum(phase.episodes for phase in self.schedule)

@@ -1,0 +1,69 @@
+"""`learner:` MADDPG / MATD3 hyperparameters (DESIGN §5)."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import Field, model_validator
+
+from dsmarl.spec.base import SpecModel
+
+
+class NoiseSpec(SpecModel):
+    """Gaussian exploration noise whose scale decays linearly over training episodes."""
+
+    sigma_start: float = Field(0.3, ge=0, description="Noise standard deviation at episode 0.")
+    sigma_end: float = Field(0.05, ge=0, description="Noise standard deviation after the decay.")
+    decay_episodes: int = Field(
+        20_000, ge=1, description="Training episodes over which sigma decays linearly (scaled by --episodes-scale)."
+    )
+
+
+class LearnerSpec(SpecModel):
+    """MATD3 with MADDPG as its special case (one critic, no target smoothing, no policy delay)."""
+
+    algorithm: Literal["maddpg", "matd3"] = Field(
+        "maddpg", description="maddpg (Lowe et al. 2017) or matd3 (Ackermann et al. 2019)."
+    )
+    actor_lr: float = Field(1e-3, gt=0, description="Adam learning rate of the actors.")
+    critic_lr: float = Field(1e-3, gt=0, description="Adam learning rate of the critics.")
+    gamma: float = Field(0.95, gt=0, le=1, description="Discount factor.")
+    tau: float = Field(0.01, gt=0, le=1, description="Polyak rate of the target networks.")
+    batch_size: int = Field(1024, ge=1, description="Transitions per gradient step.")
+    buffer_size: int = Field(1_000_000, ge=1, description="Replay buffer capacity in transitions.")
+    hidden_sizes: tuple[int, ...] = Field(
+        (64, 64), min_length=1, description="Hidden layer widths of actors and critics."
+    )
+    grad_clip: float | None = Field(0.5, gt=0, description="Gradient-norm clip per network; null disables.")
+    update_every: int = Field(
+        100, ge=1, description="Environment steps (transitions) between update rounds."
+    )
+    gradient_steps: int = Field(1, ge=1, description="Gradient steps per update round.")
+    warmup: int = Field(
+        10_000, ge=0, description="Transitions in the buffer before the first update round."
+    )
+    noise: NoiseSpec = Field(default_factory=NoiseSpec, description="Exploration noise schedule.")
+    twin_critics: bool | None = Field(
+        None, description="Two critics and the minimum of their targets; null: true for matd3."
+    )
+    policy_delay: int | None = Field(
+        None, ge=1, description="Critic steps per actor step; null: 2 for matd3, 1 for maddpg."
+    )
+    target_noise: float | None = Field(
+        None, ge=0, description="Target policy smoothing sigma; null: 0.2 for matd3, 0 for maddpg."
+    )
+    target_noise_clip: float = Field(0.5, ge=0, description="Clip of the target policy smoothing noise.")
+    device: Literal["cpu", "cuda"] = Field("cpu", description="Torch device of the learner.")
+
+    @model_validator(mode="after")
+    def _fill_algorithm_defaults(self) -> LearnerSpec:
+        matd3 = self.algorithm == "matd3"
+        defaults = {
+            "twin_critics": matd3,
+            "policy_delay": 2 if matd3 else 1,
+            "target_noise": 0.2 if matd3 else 0.0,
+        }
+        for name, value in defaults.items():
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, value)
+        return self

@@ -1,0 +1,137 @@
+"""`shield:` unsafety categories, their metrics and thresholds, backup policy, window (DESIGN §3-4, §6)."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import Field, field_validator, model_validator
+
+from dsmarl.spec.base import SpecModel
+from dsmarl.spec.registry import backup_policies, metrics
+
+KNOWN_EVENTS = ("col", "cross")  # the real unsafeties the flocking environment reports
+
+
+class ThresholdSpec(SpecModel):
+    """A category's threshold th_m and its update step (paper Eq. (1))."""
+
+    initial: float = Field(description="Initial threshold th_m; an action with I_m <= th_m is unsafe.")
+    delta: float = Field(0.05, gt=0, description="Step of the update rule (paper: 0.05).")
+    minimum: float | None = Field(None, description="Optional lower clamp of th_m (paper: none).")
+    maximum: float | None = Field(None, description="Optional upper clamp of th_m (paper: none).")
+
+    @model_validator(mode="after")
+    def _check_clamp(self) -> ThresholdSpec:
+        if self.minimum is not None and self.maximum is not None and self.minimum > self.maximum:
+            raise ValueError(f"minimum ({self.minimum}) must be <= maximum ({self.maximum})")
+        return self
+
+
+class CategorySpec(SpecModel):
+    """An unsafety category m: a safety metric I_m(o_i, a_i) judged against a threshold."""
+
+    name: str = Field(min_length=1, description="Category name, used in logs and reports.")
+    metric: str = Field(description="Registered safety metric computing I_m from observation and action.")
+    event: str | None = Field(
+        None,
+        description=(
+            "The environment's real-unsafety signal counted as N_unsafe_m (col or cross); "
+            "null: the category's name."
+        ),
+    )
+    threshold: ThresholdSpec = Field(description="Threshold and its update step.")
+
+    @field_validator("metric")
+    @classmethod
+    def _registered_metric(cls, name: str) -> str:
+        if name not in metrics:
+            raise ValueError(f"unknown safety metric {name!r}; registered: {', '.join(metrics.names())}")
+        return name
+
+    @model_validator(mode="after")
+    def _known_event(self) -> CategorySpec:
+        event = self.event or self.name
+        if event not in KNOWN_EVENTS:
+            raise ValueError(
+                f"category {self.name!r} counts event {event!r}, which the environment does not "
+                f"report; set event to one of {', '.join(KNOWN_EVENTS)}"
+            )
+        object.__setattr__(self, "event", event)
+        return self
+
+
+class BackupSpec(SpecModel):
+    """The backup policy applied to agents whose action is unsafe by threshold (paper Fig. 1(d))."""
+
+    policy: str = Field("repulsive_field", description="Registered backup policy.")
+    d_col: float = Field(0.9, gt=0, description="Rays shorter than this push the agent away (F_col).")
+    d_cross: float = Field(0.6, gt=0, description="Agents closer than this push the agent away (F_cross).")
+    gain: float = Field(1.0, gt=0, description="Backup action = gain * (F_col + F_cross), clipped.")
+    options: dict[str, float] = Field(
+        default_factory=dict, description="Extra parameters for a user-registered backup policy."
+    )
+
+    @field_validator("policy")
+    @classmethod
+    def _registered_policy(cls, name: str) -> str:
+        if name not in backup_policies:
+            raise ValueError(
+                f"unknown backup policy {name!r}; registered: {', '.join(backup_policies.names())}"
+            )
+        return name
+
+
+class SailrSpec(SpecModel):
+    """SAILR's advantage-based intervention (Wagener et al. 2021; DESIGN §6)."""
+
+    eta: float = Field(
+        0.1, ge=0, description="Intervene when Q_c(o, a) - Q_c(o, backup(o)) > eta."
+    )
+    cost_gamma: float = Field(0.95, gt=0, lt=1, description="Discount of the cost critic.")
+    cost_lr: float = Field(1e-3, gt=0, description="Adam learning rate of the cost critic.")
+    intervention_penalty: float = Field(
+        10.0, ge=0, description="Penalty of the absorbing transition the learner sees on intervention."
+    )
+
+
+def _default_categories() -> list[CategorySpec]:
+    return [
+        CategorySpec(name="col", metric="obstacle_clearance", threshold=ThresholdSpec(initial=0.8)),
+        CategorySpec(name="cross", metric="agent_clearance", threshold=ThresholdSpec(initial=0.5)),
+    ]
+
+
+class ShieldSpec(SpecModel):
+    """Which shield guards training and execution, and its parts."""
+
+    kind: Literal["dynamic", "sailr", "none"] = Field(
+        "dynamic", description="dynamic (DS-MARL), sailr (baseline) or none (plain MADDPG / MATD3)."
+    )
+    categories: list[CategorySpec] = Field(
+        default_factory=_default_categories,
+        description="Unsafety categories (paper: col with th 0.8, cross with th 0.5).",
+    )
+    backup: BackupSpec = Field(default_factory=BackupSpec, description="Backup policy.")
+    window: int = Field(
+        500, ge=1, description="N: finished episodes between threshold updates (scaled by --episodes-scale)."
+    )
+    termination_penalty: float = Field(
+        0.0, ge=0, description="Penalty of a shield termination (0, or the crash penalty)."
+    )
+    intervene_stores: Literal["applied", "proposed"] = Field(
+        "applied",
+        description=(
+            "What intervene mode stores: the backup action that was applied, or the policy's "
+            "proposal as an absorbing transition with the crash penalty."
+        ),
+    )
+    sailr: SailrSpec = Field(default_factory=SailrSpec, description="SAILR parameters (kind: sailr).")
+
+    @field_validator("categories")
+    @classmethod
+    def _unique_names(cls, categories: list[CategorySpec]) -> list[CategorySpec]:
+        names = [c.name for c in categories]
+        duplicates = sorted({n for n in names if names.count(n) > 1})
+        if duplicates:
+            raise ValueError(f"category names must be unique; repeated: {', '.join(duplicates)}")
+        return categories
