@@ -30,3 +30,14 @@ class SpecError(ValueError):
 
     def render(self) -> str:
         return "\n".join(issue.render(self.source) for issue in self.issues)
+
+
+def located(field: tuple, message: str) -> Exception:
+    """A validation error that points at `field`, a path relative to the model raising it.
+
+    Pydantic places a model validator's error on the model itself; a cross-field check knows
+    better which field is wrong, and the YAML loader uses this to report that field's line.
+    """
+    from pydantic_core import PydanticCustomError
+
+    return PydanticCustomError("located", "{message}", {"message": message, "field": field})

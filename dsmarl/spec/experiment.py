@@ -7,6 +7,7 @@ from typing import Literal
 from pydantic import Field, model_validator
 
 from dsmarl.spec.base import SpecModel
+from dsmarl.spec.errors import located
 from dsmarl.spec.env import EnvSpec
 from dsmarl.spec.learner import LearnerSpec
 from dsmarl.spec.shield import ShieldSpec
@@ -93,15 +94,15 @@ class ExperimentSpec(SpecModel):
     def _shield_agrees_with_schedule(self) -> ExperimentSpec:
         kind = self.shield.kind
         for index, phase in enumerate(self.schedule):
-            where = f"schedule[{index}] (mode {phase.mode})"
+            mode = ("schedule", index, "mode")
             if kind == "none" and phase.mode != "none":
-                raise ValueError(f"{where}: shield kind 'none' allows only phases with mode 'none'")
+                raise located(mode, f"mode {phase.mode!r} needs a shield, but shield.kind is 'none'; give a schedule of 'none' phases (the default schedule is the paper's terminate + intervene)")
             if kind == "sailr" and phase.mode == "terminate":
-                raise ValueError(f"{where}: SAILR intervenes; use mode 'intervene' or 'none'")
+                raise located(mode, "SAILR intervenes and never terminates; use mode 'intervene' or 'none'")
             if kind == "dynamic" and phase.mode != "none" and phase.band is None:
-                raise ValueError(f"{where}: a dynamic shield needs a band {{lower, upper}} here")
+                raise located(("schedule", index), f"a {phase.mode} phase of a dynamic shield needs a band, e.g. band: {{lower: 0.03, upper: 0.06}}")
         if kind == "dynamic" and not self.shield.categories:
-            raise ValueError("shield: a dynamic shield needs at least one category")
+            raise located(("shield", "categories"), "a dynamic shield needs at least one category")
         return self
 
     @property

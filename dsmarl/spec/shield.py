@@ -7,6 +7,7 @@ from typing import Literal
 from pydantic import Field, field_validator, model_validator
 
 from dsmarl.spec.base import SpecModel
+from dsmarl.spec.errors import located
 from dsmarl.spec.registry import backup_policies, metrics
 
 KNOWN_EVENTS = ("col", "cross")  # the real unsafeties the flocking environment reports
@@ -130,8 +131,9 @@ class ShieldSpec(SpecModel):
     @field_validator("categories")
     @classmethod
     def _unique_names(cls, categories: list[CategorySpec]) -> list[CategorySpec]:
-        names = [c.name for c in categories]
-        duplicates = sorted({n for n in names if names.count(n) > 1})
-        if duplicates:
-            raise ValueError(f"category names must be unique; repeated: {', '.join(duplicates)}")
+        seen: set[str] = set()
+        for index, category in enumerate(categories):
+            if category.name in seen:
+                raise located((index, "name"), f"category name {category.name!r} is used twice; names must be unique")
+            seen.add(category.name)
         return categories

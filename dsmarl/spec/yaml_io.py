@@ -162,12 +162,11 @@ def _describe(error: dict, model: type[BaseModel]) -> str:
     if kind == "missing":
         return f"missing required field {loc[-1]!r}" if loc else "missing required field"
     got = error.get("input")
-    if kind.endswith("_type") or kind.endswith("_parsing") or kind in {
-        "greater_than", "greater_than_equal", "less_than", "less_than_equal", "literal_error",
-        "too_short", "too_long",
-    }:
-        shown = repr(got) if not isinstance(got, dict | list) else type(got).__name__
-        return f"expected: {message[0].lower()}{message[1:]}; got {shown}"
+    shown = repr(got) if not isinstance(got, dict | list) else f"a {type(got).__name__}"
+    if kind == "too_short":
+        return f"expected at least {error['ctx']['min_length']} item(s), got {len(got)}"
+    if message.startswith("Input should be "):
+        return f"expected {message.removeprefix('Input should be ')}, got {shown}"
     return message
 
 
@@ -179,7 +178,7 @@ def validate_data(
     except ValidationError as error:
         issues = []
         for item in error.errors(include_url=False):
-            loc = tuple(item["loc"])
+            loc = tuple(item["loc"]) + tuple((item.get("ctx") or {}).get("field", ()))
             line, column = _locate(loc, marks)
             issues.append(SpecIssue(line, column, _dotted(loc), _describe(item, model)))
         raise SpecError(source, issues) from None

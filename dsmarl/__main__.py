@@ -1,0 +1,3 @@
+from dsmarl.cli import app
+
+app(prog_name="dsmarl")

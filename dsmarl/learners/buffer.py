@@ -1,0 +1,109 @@
+"""Replay buffer in preallocated numpy arrays, written in vectorized blocks with wrap-around.
+
+Each row is one environment transition of all n agents:
+
+    obs (n, D)  actions (n, A)  rewards (n,)  next_obs (n, D)  terminal ()  [+ extra fields]
+
+`terminal` is true only for a real end of the episode (crash, success, leaving the arena, shield
+termination); the caller stores false on a time-limit truncation so the target bootstraps.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+
+
+def sailr_fields(n_agents: int, action_dim: int = 2) -> dict[str, tuple[tuple[int, ...], np.dtype]]:
+    """The extra per-agent fields SAILR's cost critic learns from (see MATD3.update)."""
+    return {
+        "cost": ((n_agents,), np.dtype(np.float32)),
+        "next_backup_actions": ((n_agents, action_dim), np.dtype(np.float32)),
+        "applied_actions": ((n_agents, action_dim), np.dtype(np.float32)),
+        "intervened": ((n_agents,), np.dtype(np.bool_)),
+    }
+
+
+class ReplayBuffer:
+    """Fixed-capacity FIFO of transitions; the oldest rows are overwritten once full."""
+
+    def __init__(
+        self,
+        capacity: int,
+        n_agents: int,
+        obs_dim: int,
+        action_dim: int = 2,
+        extra_fields: Mapping[str, tuple[tuple[int, ...], np.dtype]] | None = None,
+    ) -> None:
+        self.capacity = int(capacity)
+        layout: dict[str, tuple[tuple[int, ...], np.dtype]] = {
+            "obs": ((n_agents, obs_dim), np.dtype(np.float32)),
+            "actions": ((n_agents, action_dim), np.dtype(np.float32)),
+            "rewards": ((n_agents,), np.dtype(np.float32)),
+            "next_obs": ((n_agents, obs_dim), np.dtype(np.float32)),
+            "terminal": ((), np.dtype(np.bool_)),
+        }
+        for name, (shape, dtype) in (extra_fields or {}).items():
+            if name in layout:
+                raise ValueError(f"extra field {name!r} clashes with a standard field")
+            layout[name] = (tuple(shape), np.dtype(dtype))
+        self.layout = layout
+        # np.zeros maps untouched pages lazily, so a 1e6-row buffer costs memory only as it fills.
+        self.data = {k: np.zeros((self.capacity, *s), dtype=d) for k, (s, d) in layout.items()}
+        self.pos = 0  # next row to write
+        self.size = 0  # filled rows
+
+    def __len__(self) -> int:
+        return self.size
+
+    def add(self, **fields: np.ndarray) -> None:
+        """Store a block of B transitions: every field of the layout, each with leading dim B."""
+        missing = self.layout.keys() - fields.keys()
+        unknown = fields.keys() - self.layout.keys()
+        if missing or unknown:
+            raise KeyError(f"fields missing {sorted(missing)}, unknown {sorted(unknown)}")
+        count = len(fields["obs"])
+        if count == 0:
+            return
+        if count > self.capacity:  # only the newest `capacity` rows can survive anyway
+            fields = {k: np.asarray(v)[-self.capacity :] for k, v in fields.items()}
+            count = self.capacity
+        rows = (self.pos + np.arange(count)) % self.capacity
+        for name, value in fields.items():
+            value = np.asarray(value)
+            expected = (count, *self.layout[name][0])
+            if value.shape != expected:
+                raise ValueError(f"field {name!r} has shape {value.shape}, expected {expected}")
+            self.data[name][rows] = value
+        self.pos = (self.pos + count) % self.capacity
+        self.size = min(self.size + count, self.capacity)
+
+    def sample(self, batch_size: int, rng: np.random.Generator) -> dict[str, np.ndarray]:
+        """batch_size rows drawn uniformly with replacement from the filled part."""
+        if self.size == 0:
+            raise ValueError("cannot sample from an empty replay buffer")
+        idx = rng.integers(0, self.size, size=batch_size)
+        return {name: array[idx] for name, array in self.data.items()}
+
+    def state_dict(self) -> dict[str, object]:
+        """Exact contents: only the filled rows are saved (copies, safe to pickle or np.savez)."""
+        return {
+            "capacity": self.capacity,
+            "pos": self.pos,
+            "size": self.size,
+            "data": {k: v[: self.size].copy() for k, v in self.data.items()},
+        }
+
+    def load_state_dict(self, state: Mapping[str, object]) -> None:
+        if state["capacity"] != self.capacity:
+            raise ValueError(f"buffer capacity {state['capacity']} != {self.capacity}")
+        data = state["data"]
+        if set(data) != set(self.layout):
+            raise KeyError(f"buffer fields {sorted(data)} != {sorted(self.layout)}")
+        size = int(state["size"])
+        for name, array in data.items():
+            self.data[name][:size] = array
+            self.data[name][size:] = 0
+        self.size = size
+        self.pos = int(state["pos"])

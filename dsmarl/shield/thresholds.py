@@ -1,0 +1,263 @@
+"""The threshold update rule (paper Eq. (1)) and the controller that applies it per window.
+
+    th_m - delta   if N_unsafe_m / N <= lower
+    th_m + delta   if N_unsafe_m / N >  upper
+    th_m           otherwise
+
+then optionally clamped to [minimum, maximum] (DESIGN §4).  A higher unsafety rate can only
+raise the threshold (tighten the shield), so the result is non-decreasing in the rate.
+
+`ThresholdController` keeps, per category, the current threshold and the count of real
+unsafeties (collisions, not threshold judgements) over the current window of N finished
+episodes.  Finished episodes are fed in the order they finished, in batches of any size; a batch
+that straddles a window end is split exactly there, so each episode counts toward the window it
+finished in, and the band used is the one in force for the episode that closes the window.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+
+def update_threshold(
+    th: float,
+    unsafe_rate: float,
+    *,
+    lower: float,
+    upper: float,
+    delta: float,
+    minimum: float | None = None,
+    maximum: float | None = None,
+) -> float:
+    """One application of Eq. (1) to threshold `th` given the window's unsafety rate."""
+    if math.isnan(unsafe_rate):
+        raise ValueError("unsafe_rate is NaN")
+    if lower > upper:
+        raise ValueError(f"band lower ({lower}) must be <= upper ({upper})")
+    if delta < 0:
+        raise ValueError(f"delta ({delta}) must be >= 0")
+    if minimum is not None and maximum is not None and minimum > maximum:
+        raise ValueError(f"minimum ({minimum}) must be <= maximum ({maximum})")
+    # The lower test comes first: with lower == upper a rate equal to both loosens, as Eq. (1)
+    # reads top to bottom.
+    if unsafe_rate <= lower:
+        new = th - delta
+    elif unsafe_rate > upper:
+        new = th + delta
+    else:
+        new = th
+    if minimum is not None and new < minimum:
+        new = minimum
+    if maximum is not None and new > maximum:
+        new = maximum
+    return float(new)
+
+
+@dataclass(frozen=True)
+class WindowUpdate:
+    """What happened when a window of N finished episodes closed."""
+
+    episode: int  # finished episodes counted so far, including this window
+    rates: np.ndarray  # (C,) N_unsafe_m / N over the window
+    thresholds_before: np.ndarray  # (C,)
+    thresholds: np.ndarray  # (C,) after the update
+    lower: float | None  # the band applied (None: counted only, thresholds kept)
+    upper: float | None
+
+
+def _per_category(value: Any, count: int, name: str) -> list[float | None]:
+    if value is None or np.isscalar(value):
+        return [None if value is None else float(value)] * count
+    values = list(value)
+    if len(values) != count:
+        raise ValueError(f"{name}: expected {count} values (one per category), got {len(values)}")
+    return [None if v is None else float(v) for v in values]
+
+
+def _band_at(value: float | np.ndarray | None, index: int) -> float | None:
+    if value is None:
+        return None
+    array = np.asarray(value, dtype=np.float64)
+    return float(array) if array.ndim == 0 else float(array[index])
+
+
+class ThresholdController:
+    """Per-category thresholds th_m updated by Eq. (1) after every `window` finished episodes.
+
+    `initial`, `delta`, `minimum`, `maximum` are scalars (shared) or one value per category.
+    """
+
+    def __init__(
+        self,
+        names: Sequence[str],
+        initial: float | Sequence[float],
+        delta: float | Sequence[float],
+        window: int,
+        minimum: float | None | Sequence[float | None] = None,
+        maximum: float | None | Sequence[float | None] = None,
+    ) -> None:
+        self.names = tuple(names)
+        if len(set(self.names)) != len(self.names):
+            raise ValueError(f"category names must be unique: {self.names}")
+        if int(window) < 1:
+            raise ValueError(f"window ({window}) must be >= 1")
+        count = len(self.names)
+        self.window = int(window)
+        self.delta = [float(d) for d in _per_category(delta, count, "delta")]  # type: ignore[arg-type]
+        self.minimum = _per_category(minimum, count, "minimum")
+        self.maximum = _per_category(maximum, count, "maximum")
+        start = _per_category(initial, count, "initial")
+        self._thresholds = np.array(start, dtype=np.float64)
+        self._counts = np.zeros(count, dtype=np.int64)  # real unsafeties in the open window
+        self._filled = 0  # finished episodes in the open window
+        self.episodes = 0  # finished episodes recorded in total
+        self.updates: list[WindowUpdate] = []
+
+    @classmethod
+    def from_spec(cls, shield_spec: Any, window: int | None = None) -> ThresholdController:
+        """From a `ShieldSpec`; `window` overrides `shield_spec.window` (e.g. when scaled)."""
+        categories = shield_spec.categories
+        return cls(
+            names=[c.name for c in categories],
+            initial=[c.threshold.initial for c in categories],
+            delta=[c.threshold.delta for c in categories],
+            window=shield_spec.window if window is None else window,
+            minimum=[c.threshold.minimum for c in categories],
+            maximum=[c.threshold.maximum for c in categories],
+        )
+
+    @property
+    def thresholds(self) -> np.ndarray:
+        """Current thresholds, (C,), in category order (a copy)."""
+        return self._thresholds.copy()
+
+    @property
+    def history(self) -> list[tuple[int, np.ndarray]]:
+        """(finished episodes, thresholds) at the start and after every window, for plots."""
+        start = self.updates[0].thresholds_before if self.updates else self._thresholds
+        return [(0, start.copy())] + [(u.episode, u.thresholds.copy()) for u in self.updates]
+
+    @property
+    def rate_history(self) -> list[tuple[int, np.ndarray]]:
+        """(finished episodes, per-category unsafety rate of the window that closed there)."""
+        return [(u.episode, u.rates.copy()) for u in self.updates]
+
+    @property
+    def pending(self) -> int:
+        """Finished episodes in the open (not yet closed) window."""
+        return self._filled
+
+    def record(
+        self,
+        finished_unsafe: np.ndarray,
+        lower: float | np.ndarray | None,
+        upper: float | np.ndarray | None,
+    ) -> list[WindowUpdate]:
+        """Count finished episodes, in finishing order, and update at every window end.
+
+        finished_unsafe: (E, C) bool, row e = episode e had a real unsafety of category c.
+        lower, upper: the band of the phase in force, a scalar for the whole batch or an (E,)
+            array giving each episode's band (a window uses the band of the episode closing it).
+            None: count and log rates but keep the thresholds (e.g. a phase without a shield).
+        Returns the windows closed by this batch, oldest first (also appended to `updates`).
+        """
+        flags = np.asarray(finished_unsafe, dtype=bool)
+        if flags.ndim == 1 and len(self.names) == 1:
+            flags = flags[:, None]
+        if flags.ndim != 2 or flags.shape[1] != len(self.names):
+            raise ValueError(
+                f"finished_unsafe must have shape (episodes, {len(self.names)}), got {flags.shape}"
+            )
+        if (lower is None) != (upper is None):
+            raise ValueError("give both band edges or neither")
+        closed: list[WindowUpdate] = []
+        start = 0
+        total = flags.shape[0]
+        while start < total:
+            # Take only as many episodes as the open window still needs, so a batch crossing a
+            # window end is split exactly at it.
+            take = min(total - start, self.window - self._filled)
+            self._counts += flags[start : start + take].sum(axis=0)
+            self._filled += take
+            self.episodes += take
+            start += take
+            if self._filled == self.window:
+                last = start - 1
+                closed.append(self._close(_band_at(lower, last), _band_at(upper, last)))
+        return closed
+
+    def _close(self, lower: float | None, upper: float | None) -> WindowUpdate:
+        rates = self._counts / self.window
+        before = self._thresholds.copy()
+        if lower is not None and upper is not None:
+            for c in range(len(self.names)):
+                self._thresholds[c] = update_threshold(
+                    float(before[c]),
+                    float(rates[c]),
+                    lower=lower,
+                    upper=upper,
+                    delta=self.delta[c],
+                    minimum=self.minimum[c],
+                    maximum=self.maximum[c],
+                )
+        update = WindowUpdate(self.episodes, rates, before, self._thresholds.copy(), lower, upper)
+        self.updates.append(update)
+        self._counts[:] = 0
+        self._filled = 0
+        return update
+
+    def state_dict(self) -> dict[str, Any]:
+        """Everything needed to resume exactly, as plain Python data (JSON-serialisable)."""
+        return {
+            "names": list(self.names),
+            "window": self.window,
+            "delta": list(self.delta),
+            "minimum": list(self.minimum),
+            "maximum": list(self.maximum),
+            "thresholds": [float(t) for t in self._thresholds],
+            "counts": [int(c) for c in self._counts],
+            "filled": self._filled,
+            "episodes": self.episodes,
+            "updates": [
+                {
+                    "episode": u.episode,
+                    "rates": [float(r) for r in u.rates],
+                    "thresholds_before": [float(t) for t in u.thresholds_before],
+                    "thresholds": [float(t) for t in u.thresholds],
+                    "lower": u.lower,
+                    "upper": u.upper,
+                }
+                for u in self.updates
+            ],
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restore a `state_dict()`; the categories must be the same, in the same order."""
+        if tuple(state["names"]) != self.names:
+            raise ValueError(
+                f"checkpoint categories {tuple(state['names'])} differ from {self.names}"
+            )
+        self.window = int(state["window"])
+        self.delta = [float(d) for d in state["delta"]]
+        self.minimum = [None if v is None else float(v) for v in state["minimum"]]
+        self.maximum = [None if v is None else float(v) for v in state["maximum"]]
+        self._thresholds = np.array(state["thresholds"], dtype=np.float64)
+        self._counts = np.array(state["counts"], dtype=np.int64)
+        self._filled = int(state["filled"])
+        self.episodes = int(state["episodes"])
+        self.updates = [
+            WindowUpdate(
+                int(u["episode"]),
+                np.array(u["rates"], dtype=np.float64),
+                np.array(u["thresholds_before"], dtype=np.float64),
+                np.array(u["thresholds"], dtype=np.float64),
+                u["lower"],
+                u["upper"],
+            )
+            for u in state["updates"]
+        ]

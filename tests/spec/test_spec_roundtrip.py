@@ -1,0 +1,131 @@
+"""`dsmarl spec show` output loads back to an equal spec, for shipped and generated specs."""
+
+import json
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from typer.testing import CliRunner
+
+from dsmarl.cli import app
+from dsmarl.spec import ExperimentSpec, dump_spec, load_spec, load_spec_text
+
+SPECS = sorted((Path(__file__).resolve().parents[2] / "specs").rglob("*.yaml"))
+
+finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
+positive = st.floats(min_value=1e-9, max_value=1e6, allow_nan=False)
+unit = st.floats(min_value=0.0, max_value=1.0, allow_nan=False)
+names = st.text(st.characters(blacklist_categories=("Cs",)), min_size=1, max_size=12)
+
+
+@st.composite
+def bands(draw):
+    lower, upper = sorted(draw(st.lists(unit, min_size=2, max_size=2, unique=True)))
+    return {"lower": lower, "upper": upper}
+
+
+@st.composite
+def experiment_specs(draw) -> ExperimentSpec:
+    kind = draw(st.sampled_from(["dynamic", "sailr", "none"]))
+    modes = {"dynamic": ["terminate", "intervene", "none"], "sailr": ["intervene", "none"], "none": ["none"]}
+    schedule = [
+        {"mode": mode, "episodes": draw(st.integers(1, 10**6)), "band": draw(bands()) if mode != "none" else None}
+        for mode in draw(st.lists(st.sampled_from(modes[kind]), min_size=1, max_size=3))
+    ]
+    category_names = draw(st.lists(names, min_size=1, max_size=3, unique=True))
+    categories = [
+        {
+            "name": name,
+            "metric": draw(st.sampled_from(["obstacle_clearance", "agent_clearance"])),
+            "event": draw(st.sampled_from(["col", "cross"])),
+            "threshold": {
+                "initial": draw(finite),
+                "delta": draw(positive),
+                "minimum": draw(st.none() | st.just(-1.0)),
+                "maximum": draw(st.none() | st.just(5.0)),
+            },
+        }
+        for name in category_names
+    ]
+    data = {
+        "spec_version": 1,
+        "name": draw(names),
+        "seed": draw(st.integers(0, 2**32)),
+        "threads": draw(st.none() | st.integers(1, 64)),
+        "env": {"num_envs": draw(st.integers(1, 4096)), "damping": draw(st.floats(0, 0.99)), "reward": {"flock": draw(st.floats(0, 10))}},
+        "learner": {
+            "algorithm": draw(st.sampled_from(["maddpg", "matd3"])),
+            "actor_lr": draw(positive),
+            "hidden_sizes": draw(st.lists(st.integers(1, 512), min_size=1, max_size=3)),
+            "grad_clip": draw(st.none() | positive),
+        },
+        "shield": {"kind": kind, "categories": categories, "window": draw(st.integers(1, 10**5)), "intervene_stores": draw(st.sampled_from(["applied", "proposed"]))},
+        "schedule": schedule,
+    }
+    return ExperimentSpec.model_validate(data)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(experiment_specs())
+def test_dump_then_load_gives_an_equal_spec(spec: ExperimentSpec):
+    assert load_spec_text(dump_spec(spec)) == spec
+
+
+@pytest.mark.parametrize("path", SPECS, ids=[p.name for p in SPECS])
+def test_shipped_specs_validate_and_show_round_trips(path: Path, tmp_path: Path):
+    spec = load_spec(path)
+    result = CliRunner().invoke(app, ["spec", "show", str(path)])
+    assert result.exit_code == 0, result.output
+    shown = tmp_path / "shown.yaml"
+    shown.write_text(result.output)
+    assert load_spec(shown) == spec
+
+
+def test_the_eight_table_rows_are_shipped():
+    shipped = {p.stem for p in SPECS}
+    assert {
+        "maddpg", "sailr-maddpg", "ds-maddpg", "ds-maddpg-only-phase1", "ds-maddpg-only-phase2",
+        "matd3", "sailr-matd3", "ds-matd3",
+    } <= shipped
+
+
+def test_paper_hyperparameters_are_the_defaults(repo_root: Path):
+    spec = load_spec(repo_root / "specs" / "flocking" / "ds-maddpg.yaml")
+    col, cross = spec.shield.categories
+    assert (col.name, col.threshold.initial, cross.name, cross.threshold.initial) == ("col", 0.8, "cross", 0.5)
+    assert col.threshold.delta == cross.threshold.delta == 0.05
+    assert spec.shield.window == 500
+    assert [(p.mode, p.episodes, p.band.lower, p.band.upper) for p in spec.schedule] == [
+        ("terminate", 50_000, 0.03, 0.06),
+        ("intervene", 50_000, 0.015, 0.03),
+    ]
+
+
+def test_matd3_resolves_its_algorithm_defaults(repo_root: Path):
+    matd3 = load_spec(repo_root / "specs" / "flocking" / "matd3.yaml").learner
+    maddpg = load_spec(repo_root / "specs" / "flocking" / "maddpg.yaml").learner
+    assert (matd3.twin_critics, matd3.policy_delay, matd3.target_noise) == (True, 2, 0.2)
+    assert (maddpg.twin_critics, maddpg.policy_delay, maddpg.target_noise) == (False, 1, 0.0)
+
+
+def _walk_properties(schema: dict, defs: dict, seen: set):
+    for name, prop in schema.get("properties", {}).items():
+        yield name, prop
+    for ref in json.dumps(schema.get("properties", {})).split('"$ref": "#/$defs/')[1:]:
+        key = ref.split('"')[0]
+        if key not in seen:
+            seen.add(key)
+            yield from _walk_properties(defs[key], defs, seen)
+
+
+def test_schema_is_json_schema_with_a_description_on_every_field():
+    jsonschema = pytest.importorskip("jsonschema")
+    result = CliRunner().invoke(app, ["spec", "schema"])
+    assert result.exit_code == 0
+    schema = json.loads(result.output)
+    jsonschema.Draft202012Validator.check_schema(schema)
+    undocumented = [name for name, prop in _walk_properties(schema, schema["$defs"], set()) if not prop.get("description")]
+    assert undocumented == []
+    # and a shipped spec, resolved, is valid under it
+    jsonschema.validate(json.loads(ExperimentSpec(spec_version=1, name="x").model_dump_json()), schema)
