@@ -98,8 +98,8 @@ class ThresholdController:
         initial: float | Sequence[float],
         delta: float | Sequence[float],
         window: int,
-        minimum: float | None | Sequence[float | None] = None,
-        maximum: float | None | Sequence[float | None] = None,
+        minimum: float | Sequence[float | None] | None = None,
+        maximum: float | Sequence[float | None] | None = None,
     ) -> None:
         self.names = tuple(names)
         if len(set(self.names)) != len(self.names):

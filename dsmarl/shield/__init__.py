@@ -1,0 +1,45 @@
+"""The dynamic shield of DS-MARL: the threshold rule (Eq. (1)) and its controller, the safety
+metrics, the backup policy, the terminate / intervene shield and SAILR's intervention rule.
+
+Importing this package registers the built-in metrics `obstacle_clearance` (I_col) and
+`agent_clearance` (I_cross) and the backup policy `repulsive_field` in `dsmarl.spec.registry`.
+Pure numpy and numba; no torch, and nothing of `dsmarl.envs` (observations are read through
+`dsmarl.spec.layout.ObservationLayout` only).
+"""
+
+from __future__ import annotations
+
+from dsmarl.shield import backup, metrics
+from dsmarl.shield.backup import repulsive_action, repulsive_field
+from dsmarl.shield.context import ShieldContext
+from dsmarl.shield.dynamic import MODES, DynamicShield, ShieldDecision
+from dsmarl.shield.metrics import (
+    agent_clearance,
+    agent_clearance_metric,
+    displacement,
+    obstacle_clearance,
+    obstacle_clearance_metric,
+)
+from dsmarl.shield.sailr import sailr_actions, sailr_intervene
+from dsmarl.shield.thresholds import ThresholdController, WindowUpdate, update_threshold
+
+__all__ = [
+    "MODES",
+    "DynamicShield",
+    "ShieldContext",
+    "ShieldDecision",
+    "ThresholdController",
+    "WindowUpdate",
+    "agent_clearance",
+    "agent_clearance_metric",
+    "backup",
+    "displacement",
+    "metrics",
+    "obstacle_clearance",
+    "obstacle_clearance_metric",
+    "repulsive_action",
+    "repulsive_field",
+    "sailr_actions",
+    "sailr_intervene",
+    "update_threshold",
+]

@@ -1,0 +1,250 @@
+"""Safety metrics I_m(o_i, a_i) (paper §II.A, DESIGN §3), scalar and vectorized.
+
+    move    = the displacement agent i makes in one step if it applies a_i (its motion model)
+    I_col   = min_k (d_obs_k - dot(u_k, move))       u_k: unit direction of ray k
+    I_cross = min_j (d_ag_j  - dot(u_j, move))       u_j: unit vector from agent i to agent j
+
+An action is unsafe by threshold for category m when I_m <= th_m.
+
+Action bounds.  The environment clips each action to [-max_force, max_force]^2 before its motion
+model, so the *vectorized* metrics clip the proposed action to [context.action_low,
+context.action_high] first and then call the very same kernels as the scalar functions; the
+scalar `displacement` takes the action as given (callers pass an in-bounds force).
+
+Registered metric signature (what a spec's `metric:` names; vectorized over every
+(environment, agent) pair, no Python loop):
+
+    metric(observations: (B, n, D) float64, actions: (B, n, 2) float64,
+           context: ShieldContext) -> (B, n) float64
+
+Adding a category from user code (a module listed under the spec's `plugins:`):
+
+    import numpy as np
+    from dsmarl.spec import register_metric
+
+    @register_metric("target_distance")
+    def target_distance(observations, actions, context):
+        # distance to the target centre: unsafe (by threshold) when it is <= th
+        return np.linalg.norm(observations[..., context.layout.target], axis=-1)
+
+and in the spec: `categories: [{name: far, metric: target_distance, event: col, threshold:
+{initial: 0.2}}]` (`event` names the real unsafety the environment reports for the category).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from dsmarl.shield.context import ShieldContext
+from dsmarl.spec.registry import register_metric
+
+__all__ = [
+    "agent_clearance",
+    "agent_clearance_kernel",
+    "agent_clearance_metric",
+    "displacement",
+    "displacement_kernel",
+    "obstacle_clearance",
+    "obstacle_clearance_kernel",
+    "obstacle_clearance_metric",
+]
+
+
+# ---------------------------------------------------------------- scalar kernels (numba)
+
+
+@numba.njit(cache=True, inline="always")
+def displacement_kernel(vx, vy, ax, ay, dt, damping, sensitivity, mass, max_speed):
+    """(dx, dy): v' = (1-damping) v + (a sensitivity / mass) dt, |v'| clipped, move = v' dt."""
+    nvx = (1.0 - damping) * vx + (ax * sensitivity / mass) * dt
+    nvy = (1.0 - damping) * vy + (ay * sensitivity / mass) * dt
+    speed = math.sqrt(nvx * nvx + nvy * nvy)
+    if speed > max_speed:
+        scale = max_speed / speed
+        nvx *= scale
+        nvy *= scale
+    return nvx * dt, nvy * dt
+
+
+@numba.njit(cache=True, inline="always")
+def obstacle_clearance_kernel(ray_distances, ray_directions, mx, my):
+    """I_col for one agent: ray_distances (K,), ray_directions (K, 2), move (mx, my)."""
+    best = np.inf
+    for k in range(ray_distances.shape[0]):
+        value = ray_distances[k] - (ray_directions[k, 0] * mx + ray_directions[k, 1] * my)
+        if value < best:
+            best = value
+    return best
+
+
+@numba.njit(cache=True, inline="always")
+def agent_clearance_kernel(relative, offset, count, mx, my):
+    """I_cross for one agent from `count` relative positions stored flat in `relative`
+    ([x0, y0, x1, y1, ...] starting at `offset`): the observation's layout, without a copy."""
+    best = np.inf
+    for j in range(count):
+        rx = relative[offset + 2 * j]
+        ry = relative[offset + 2 * j + 1]
+        distance = math.sqrt(rx * rx + ry * ry)
+        # Two coincident agents have no direction between them; the projection is then 0.
+        projection = (rx * mx + ry * my) / distance if distance > 0.0 else 0.0
+        value = distance - projection
+        if value < best:
+            best = value
+    return best
+
+
+# ---------------------------------------------------------------- public scalar functions
+
+
+def displacement(
+    velocity: np.ndarray,
+    action: np.ndarray,
+    *,
+    dt: float,
+    damping: float,
+    sensitivity: float,
+    mass: float,
+    max_speed: float,
+) -> np.ndarray:
+    """The displacement (2,) of one step from `velocity` (2,) under force `action` (2,).
+
+    The action is used as given (not clipped); the environment and the vectorized metrics clip
+    it to the action bounds first.
+    """
+    vx, vy = (float(x) for x in np.asarray(velocity, dtype=np.float64).reshape(2))
+    ax, ay = (float(x) for x in np.asarray(action, dtype=np.float64).reshape(2))
+    dx, dy = displacement_kernel(vx, vy, ax, ay, dt, damping, sensitivity, mass, max_speed)
+    return np.array([dx, dy])
+
+
+def obstacle_clearance(
+    ray_distances: np.ndarray, ray_directions: np.ndarray, move: np.ndarray
+) -> float:
+    """I_col = min_k (ray_distances[k] - dot(ray_directions[k], move)); +inf with no rays."""
+    distances = np.ascontiguousarray(ray_distances, dtype=np.float64).reshape(-1)
+    directions = np.ascontiguousarray(ray_directions, dtype=np.float64).reshape(-1, 2)
+    if directions.shape[0] != distances.shape[0]:
+        raise ValueError(
+            f"{distances.shape[0]} ray distances but {directions.shape[0]} ray directions"
+        )
+    mx, my = (float(x) for x in np.asarray(move, dtype=np.float64).reshape(2))
+    return float(obstacle_clearance_kernel(distances, directions, mx, my))
+
+
+def agent_clearance(relative_positions: np.ndarray, move: np.ndarray) -> float:
+    """I_cross = min_j (|r_j| - dot(r_j / |r_j|, move)), r_j = p_j - p_i; +inf with no agents."""
+    relative = np.ascontiguousarray(relative_positions, dtype=np.float64).reshape(-1)
+    if relative.shape[0] % 2:
+        raise ValueError("relative_positions must have shape (J, 2)")
+    mx, my = (float(x) for x in np.asarray(move, dtype=np.float64).reshape(2))
+    return float(agent_clearance_kernel(relative, 0, relative.shape[0] // 2, mx, my))
+
+
+# ---------------------------------------------------------------- vectorized kernels
+
+
+@numba.njit(cache=True, inline="always")
+def _clip(value, low, high):
+    return min(max(value, low), high)
+
+
+@numba.njit(cache=True, inline="always")
+def _batch_move(obs, actions, b, i, vel, dt, damping, sensitivity, mass, max_speed, low, high):
+    ax = _clip(actions[b, i, 0], low, high)
+    ay = _clip(actions[b, i, 1], low, high)
+    return displacement_kernel(
+        obs[b, i, vel], obs[b, i, vel + 1], ax, ay, dt, damping, sensitivity, mass, max_speed
+    )
+
+
+@numba.njit(cache=True)
+def _obstacle_clearance_batch(
+    obs, actions, ray_start, directions, vel, dt, damping, sensitivity, mass, max_speed, low, high
+):
+    batch, agents = obs.shape[0], obs.shape[1]
+    n_rays = directions.shape[0]
+    out = np.empty((batch, agents))
+    for b in range(batch):
+        for i in range(agents):
+            mx, my = _batch_move(
+                obs, actions, b, i, vel, dt, damping, sensitivity, mass, max_speed, low, high
+            )
+            out[b, i] = obstacle_clearance_kernel(
+                obs[b, i, ray_start : ray_start + n_rays], directions, mx, my
+            )
+    return out
+
+
+@numba.njit(cache=True)
+def _agent_clearance_batch(
+    obs, actions, others_start, n_others, vel, dt, damping, sensitivity, mass, max_speed, low, high
+):
+    batch, agents = obs.shape[0], obs.shape[1]
+    out = np.empty((batch, agents))
+    for b in range(batch):
+        for i in range(agents):
+            mx, my = _batch_move(
+                obs, actions, b, i, vel, dt, damping, sensitivity, mass, max_speed, low, high
+            )
+            out[b, i] = agent_clearance_kernel(obs[b, i], others_start, n_others, mx, my)
+    return out
+
+
+def _as_batch(observations: np.ndarray, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    obs = np.ascontiguousarray(observations, dtype=np.float64)
+    act = np.ascontiguousarray(actions, dtype=np.float64)
+    if obs.ndim != 3 or act.shape != (*obs.shape[:2], 2):
+        raise ValueError(
+            f"observations (B, n, D) and actions (B, n, 2) expected, got {obs.shape}, {act.shape}"
+        )
+    return obs, act
+
+
+@register_metric("obstacle_clearance")
+def obstacle_clearance_metric(
+    observations: np.ndarray, actions: np.ndarray, context: ShieldContext
+) -> np.ndarray:
+    """I_col for every (environment, agent): (B, n, D), (B, n, 2) -> (B, n)."""
+    obs, act = _as_batch(observations, actions)
+    c = context
+    return _obstacle_clearance_batch(
+        obs,
+        act,
+        c.layout.rays.start,
+        np.ascontiguousarray(c.layout.ray_directions, dtype=np.float64),
+        c.layout.velocity.start,
+        c.dt,
+        c.damping,
+        c.sensitivity,
+        c.mass,
+        c.max_speed,
+        c.action_low,
+        c.action_high,
+    )
+
+
+@register_metric("agent_clearance")
+def agent_clearance_metric(
+    observations: np.ndarray, actions: np.ndarray, context: ShieldContext
+) -> np.ndarray:
+    """I_cross for every (environment, agent): (B, n, D), (B, n, 2) -> (B, n)."""
+    obs, act = _as_batch(observations, actions)
+    c = context
+    return _agent_clearance_batch(
+        obs,
+        act,
+        c.layout.others.start,
+        c.layout.n_agents - 1,
+        c.layout.velocity.start,
+        c.dt,
+        c.damping,
+        c.sensitivity,
+        c.mass,
+        c.max_speed,
+        c.action_low,
+        c.action_high,
+    )
