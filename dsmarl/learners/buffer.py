@@ -103,7 +103,8 @@ class ReplayBuffer:
             raise KeyError(f"buffer fields {sorted(data)} != {sorted(self.layout)}")
         size = int(state["size"])
         for name, array in data.items():
+            # Rows past `size` are never sampled, so they are left as they are (not zeroed:
+            # touching a 1e6-row buffer would commit its memory for nothing).
             self.data[name][:size] = array
-            self.data[name][size:] = 0
         self.size = size
         self.pos = int(state["pos"])

@@ -1,0 +1,95 @@
+"""SAILR's cost critic (DESIGN §6): each agent's local Q_c(o_i, a_i) of the backup policy.
+
+    Q_c(o_i, a_i) <- c_i + cost_gamma * (1 - terminal) * Q_c'(o'_i, backup(o'_i))
+
+The backup actions at o' come with the batch (the shield computes them); this module knows nothing of
+the shield. SAILR intervenes where Q_c(o_i, a_i) - Q_c(o_i, backup(o_i)) > eta.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Sequence
+
+import torch
+
+from dsmarl.learners.networks import StackedMLP, clip_group_grad_norms_
+
+
+class CostCritic:
+    """n stacked local cost critics, their Polyak targets and one Adam for all of them."""
+
+    def __init__(
+        self,
+        n_agents: int,
+        obs_dim: int,
+        action_dim: int,
+        hidden_sizes: Sequence[int],
+        *,
+        lr: float,
+        gamma: float,
+        tau: float,
+        grad_clip: float | None,
+        generator: torch.Generator,
+        device: torch.device,
+    ) -> None:
+        self.n_agents, self.gamma, self.tau, self.grad_clip = n_agents, gamma, tau, grad_clip
+        self.net = StackedMLP(n_agents, obs_dim + action_dim, hidden_sizes, 1, generator=generator)
+        self.net.to(device)
+        self.target = copy.deepcopy(self.net).requires_grad_(False)
+        self.optimizer = torch.optim.Adam(self.net.parameters(), lr=lr)
+
+    def values(
+        self, obs: torch.Tensor, actions: torch.Tensor, target: bool = False
+    ) -> torch.Tensor:
+        """obs (B, n, D), actions (B, n, A) -> Q_c (B, n), each agent's critic on its own pair."""
+        net = self.target if target else self.net
+        x = torch.cat([obs, actions], dim=-1).transpose(0, 1)  # (n, B, D + A)
+        return net(x).squeeze(-1).transpose(0, 1)
+
+    def td_targets(
+        self,
+        cost: torch.Tensor,
+        next_obs: torch.Tensor,
+        next_backup_actions: torch.Tensor,
+        not_done: torch.Tensor,
+    ) -> torch.Tensor:
+        """y_c (B, n) = c + cost_gamma * (1 - terminal) * Q_c'(o', backup(o'))."""
+        with torch.no_grad():
+            q_next = self.values(next_obs, next_backup_actions, target=True)
+            return cost + self.gamma * not_done * q_next
+
+    def update(
+        self,
+        obs: torch.Tensor,
+        actions: torch.Tensor,
+        cost: torch.Tensor,
+        next_obs: torch.Tensor,
+        next_backup_actions: torch.Tensor,
+        not_done: torch.Tensor,
+    ) -> torch.Tensor:
+        """One gradient step on the TD error (mean over the batch, summed over agents), then Polyak.
+
+        Returns the loss (summed over agents) before the step, for logging and finiteness checks.
+        """
+        y = self.td_targets(cost, next_obs, next_backup_actions, not_done)
+        loss = (self.values(obs, actions) - y).pow(2).mean(dim=0).sum()
+        self.optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        if self.grad_clip is not None:
+            clip_group_grad_norms_(list(self.net.parameters()), self.n_agents, self.grad_clip)
+        self.optimizer.step()
+        self.target.soft_update_from(self.net, self.tau)
+        return loss.detach()
+
+    def state_dict(self) -> dict[str, object]:
+        return {
+            "net": self.net.state_dict(),
+            "target": self.target.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
+        }
+
+    def load_state_dict(self, state: dict[str, object]) -> None:
+        self.net.load_state_dict(state["net"])
+        self.target.load_state_dict(state["target"])
+        self.optimizer.load_state_dict(state["optimizer"])

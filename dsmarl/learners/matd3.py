@@ -1,0 +1,325 @@
+"""MATD3 (Ackermann et al. 2019) with all agents batched; MADDPG (Lowe et al. 2017) is its special case.
+
+Agent i has a deterministic actor mu_i(o_i) (tanh scaled to the action bounds) and centralized
+critics Q_ik(o, a) over all observations o = (o_1..o_n) and actions a = (a_1..a_n), k = 1..K
+(K = 2 with twin critics, else 1). One gradient step (`update`) on a batch from the replay buffer:
+
+    a'_j  = clip(mu'_j(o'_j) + clip(eps, -c, c), low, high),   eps ~ N(0, target_noise^2)
+    y_i   = r_i + gamma * (1 - d) * min_k Q'_ik(o', a')        d: terminal (not truncation)
+    L_Q   = sum_i sum_k mean_batch (Q_ik(o, a) - y_i)^2
+    every policy_delay critic steps:
+    L_mu  = sum_i mean_batch -Q_i1(o, a_1..mu_i(o_i)..a_n)    other agents' actions from the batch
+    theta' <- (1 - tau) theta' + tau theta                     actors' and critics' targets
+
+MADDPG: K = 1, target_noise = 0, policy_delay = 1. Each agent's networks are one group of a stacked
+`StackedMLP` (groups: actors [agent], critics [twin * n + agent]); one Adam updates all actors, one all
+critics. Adam is elementwise, so one optimizer over stacked weights takes exactly the per-agent steps.
+Gradient norms are clipped per group, i.e. per agent's network, as clip_grad_norm_ per network would.
+
+Batch format (numpy arrays or tensors; B transitions, n agents, D obs dim, A action dim):
+    obs (B, n, D), actions (B, n, A), rewards (B, n), next_obs (B, n, D), terminal (B,) bool,
+    optional intervened (B, n) bool: SAILR's absorbing transition for agent i's learner (no bootstrap
+    for that agent, the episode itself goes on); with SAILR: cost (B, n), next_backup_actions (B, n, A),
+    optional applied_actions (B, n, A) (the actions actually applied, which the cost critic learns
+    from; default: actions).
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Mapping
+
+import numpy as np
+import torch
+
+from dsmarl.learners.cost_critic import CostCritic
+from dsmarl.learners.networks import StackedMLP, clip_group_grad_norms_
+from dsmarl.learners.noise import add_gaussian_noise
+from dsmarl.spec.learner import LearnerSpec
+from dsmarl.spec.shield import SailrSpec
+
+Batch = Mapping[str, "np.ndarray | torch.Tensor"]
+
+
+class NonFiniteError(FloatingPointError):
+    """A loss or a parameter became NaN or infinite during an update."""
+
+
+class DeviceError(RuntimeError):
+    """The spec asks for a torch device this machine does not have."""
+
+
+def resolve_device(name: str) -> torch.device:
+    if name == "cuda" and not torch.cuda.is_available():
+        raise DeviceError(
+            "learner.device is 'cuda' but torch sees no CUDA device "
+            f"(torch {torch.__version__}, built with CUDA: {torch.version.cuda}); use device: cpu"
+        )
+    return torch.device(name)
+
+
+def _seeds(seed: int) -> tuple[int, int, np.random.Generator]:
+    """Independent streams from one run seed: weight init, target smoothing, exploration."""
+    init, smoothing, explore = np.random.SeedSequence(seed).spawn(3)
+    return (
+        int(init.generate_state(1, np.uint64)[0] >> 1),
+        int(smoothing.generate_state(1, np.uint64)[0] >> 1),
+        np.random.default_rng(explore),
+    )
+
+
+class MATD3:
+    """Batched MATD3 / MADDPG learner for n agents; see the module docstring for the equations."""
+
+    def __init__(
+        self,
+        spec: LearnerSpec,
+        n_agents: int,
+        obs_dim: int,
+        action_dim: int = 2,
+        action_low: float | np.ndarray = -1.0,
+        action_high: float | np.ndarray = 1.0,
+        seed: int = 0,
+        sailr: SailrSpec | None = None,
+    ) -> None:
+        self.spec, self.sailr = spec, sailr
+        self.n_agents, self.obs_dim, self.action_dim = n_agents, obs_dim, action_dim
+        self.device = resolve_device(spec.device)
+        self.n_twins = 2 if spec.twin_critics else 1
+        self.policy_delay = int(spec.policy_delay)
+        self.target_noise = float(spec.target_noise)
+
+        low = np.broadcast_to(np.asarray(action_low, np.float32), (action_dim,)).copy()
+        high = np.broadcast_to(np.asarray(action_high, np.float32), (action_dim,)).copy()
+        if np.any(low >= high):
+            raise ValueError(f"action_low {low} must be below action_high {high}")
+        self.action_low, self.action_high = low, high
+        self._low = torch.as_tensor(low, device=self.device)
+        self._high = torch.as_tensor(high, device=self.device)
+        # tanh in [-1, 1] -> [low, high]
+        self._center = (self._high + self._low) / 2
+        self._half = (self._high - self._low) / 2
+
+        init_seed, smoothing_seed, self.np_rng = _seeds(seed)
+        init = torch.Generator().manual_seed(init_seed)
+        joint_dim = n_agents * (obs_dim + action_dim)
+        hidden = spec.hidden_sizes
+        self.actor = StackedMLP(n_agents, obs_dim, hidden, action_dim, generator=init)
+        self.critic = StackedMLP(self.n_twins * n_agents, joint_dim, hidden, 1, generator=init)
+        self.actor.to(self.device)
+        self.critic.to(self.device)
+        self.actor_target = copy.deepcopy(self.actor).requires_grad_(False)
+        self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
+        self.actor_optimizer = torch.optim.Adam(self.actor.parameters(), lr=spec.actor_lr)
+        self.critic_optimizer = torch.optim.Adam(self.critic.parameters(), lr=spec.critic_lr)
+        self.cost_critic = (
+            CostCritic(
+                n_agents,
+                obs_dim,
+                action_dim,
+                hidden,
+                lr=sailr.cost_lr,
+                gamma=sailr.cost_gamma,
+                tau=spec.tau,
+                grad_clip=spec.grad_clip,
+                generator=init,
+                device=self.device,
+            )
+            if sailr is not None
+            else None
+        )
+        self.smoothing_rng = torch.Generator(device=self.device).manual_seed(smoothing_seed)
+        # _own_slot[i, 0, j, 0] = 1 where critic i's joint action takes agent i's own policy action
+        eye = torch.eye(n_agents, device=self.device)
+        self._own_slot = eye.view(n_agents, 1, n_agents, 1)
+        self.critic_steps = 0
+        self.actor_steps = 0
+
+    # ----------------------------------------------------------------------------- acting
+    def _policy(self, net: StackedMLP, obs: torch.Tensor) -> torch.Tensor:
+        """obs (n, B, D) -> actions (n, B, A) in [low, high]."""
+        return torch.addcmul(self._center, self._half, torch.tanh(net(obs)))
+
+    @torch.no_grad()
+    def act(self, observations: np.ndarray, sigma: float = 0.0) -> np.ndarray:
+        """observations (B, n, D) -> actions (B, n, A): mu(o) + N(0, sigma^2), clipped to the bounds.
+
+        sigma 0 is the greedy policy and draws no noise.
+        """
+        obs = torch.as_tensor(observations, dtype=torch.float32, device=self.device)
+        actions = self._policy(self.actor, obs.transpose(0, 1)).transpose(0, 1)
+        return add_gaussian_noise(
+            actions.cpu().numpy(), sigma, self.np_rng, self.action_low, self.action_high
+        )
+
+    @torch.no_grad()
+    def cost_values(self, observations: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        """SAILR: each agent's Q_c(o_i, a_i) (B, n) for observations (B, n, D), actions (B, n, A)."""
+        if self.cost_critic is None:
+            raise RuntimeError("cost_values needs a learner built with sailr=SailrSpec(...)")
+        obs = torch.as_tensor(observations, dtype=torch.float32, device=self.device)
+        act = torch.as_tensor(actions, dtype=torch.float32, device=self.device)
+        return self.cost_critic.values(obs, act).cpu().numpy()
+
+    # ----------------------------------------------------------------------------- targets
+    def _tensors(self, batch: Batch) -> dict[str, torch.Tensor]:
+        # float32 throughout; boolean fields (terminal, intervened) become 0/1 masks
+        return {
+            k: torch.as_tensor(v, dtype=torch.float32, device=self.device) for k, v in batch.items()
+        }
+
+    @torch.no_grad()
+    def target_actions(self, next_obs: torch.Tensor) -> torch.Tensor:
+        """a' (B, n, A) = clip(mu'(o') + clip(eps, -c, c), low, high); eps drawn only if smoothing."""
+        next_actions = self._policy(self.actor_target, next_obs.transpose(0, 1)).transpose(0, 1)
+        if self.target_noise > 0:
+            eps = torch.randn(
+                next_actions.shape, generator=self.smoothing_rng, device=self.device
+            ).mul_(self.target_noise)
+            clip = self.spec.target_noise_clip
+            next_actions = (next_actions + eps.clamp_(-clip, clip)).clamp(self._low, self._high)
+        return next_actions
+
+    def _not_done(self, b: Mapping[str, torch.Tensor]) -> torch.Tensor:
+        """(n, B) bootstrap mask: 1 - terminal, and 0 for an agent whose learner SAILR absorbed."""
+        not_done = (1.0 - b["terminal"]).unsqueeze(0).expand(self.n_agents, -1)
+        if "intervened" in b:
+            not_done = not_done * (1.0 - b["intervened"].transpose(0, 1))
+        return not_done
+
+    @torch.no_grad()
+    def critic_targets(self, batch: Batch) -> torch.Tensor:
+        """y (n, B) = r_i + gamma * (1 - d) * min_k Q'_ik(o', a'); advances the smoothing RNG."""
+        b = self._tensors(batch)  # a no-op on tensors already converted by update
+        size = b["obs"].shape[0]
+        next_joint = torch.cat(
+            [b["next_obs"].reshape(size, -1), self.target_actions(b["next_obs"]).reshape(size, -1)],
+            dim=1,
+        )
+        # The joint input is the same for every critic: one shared-input forward for all n*K.
+        q_next = self.critic_target(next_joint).view(self.n_twins, self.n_agents, size)
+        q_next = q_next.amin(dim=0)  # twin minimum (K = 1: the single critic)
+        return b["rewards"].transpose(0, 1) + self.spec.gamma * self._not_done(b) * q_next
+
+    # ----------------------------------------------------------------------------- update
+    def update(self, batch: Batch) -> dict[str, float]:
+        """One gradient step of the critics (and cost critic); actors and targets when the delay says.
+
+        Returns the losses, averaged over agents (critic: also over twins), as floats.
+        Raises NonFiniteError (before stepping) if a loss is NaN or infinite.
+        """
+        b = self._tensors(batch)
+        size, n = b["obs"].shape[0], self.n_agents
+        joint_obs = b["obs"].reshape(size, -1)
+        losses: dict[str, float] = {}
+
+        # critics: L_Q = sum_ik mean (Q_ik(o, a) - y_i)^2
+        y = self.critic_targets(b)
+        q = self.critic(torch.cat([joint_obs, b["actions"].reshape(size, -1)], dim=1))
+        critic_loss = (q.view(self.n_twins, n, size) - y).pow(2).mean(dim=2).sum()
+        losses["critic_loss"] = self._check("critic_loss", critic_loss) / (n * self.n_twins)
+        self.critic_optimizer.zero_grad(set_to_none=True)
+        critic_loss.backward()
+        self._clip(self.critic)
+        self.critic_optimizer.step()
+        self.critic_steps += 1
+
+        if self.cost_critic is not None and "cost" in b:
+            cost_loss = self.cost_critic.update(
+                b["obs"],
+                b.get("applied_actions", b["actions"]),
+                b["cost"],
+                b["next_obs"],
+                b["next_backup_actions"],
+                # the real end of the episode only: SAILR's absorption is the policy learner's view
+                (1.0 - b["terminal"]).unsqueeze(1),
+            )
+            losses["cost_loss"] = self._check("cost_loss", cost_loss) / n
+
+        if self.critic_steps % self.policy_delay == 0:
+            losses["actor_loss"] = self._actor_step(b, joint_obs) / n
+            self.actor_target.soft_update_from(self.actor, self.spec.tau)
+            self.critic_target.soft_update_from(self.critic, self.spec.tau)
+        self._check_parameters()
+        return losses
+
+    def _actor_step(self, b: Mapping[str, torch.Tensor], joint_obs: torch.Tensor) -> float:
+        """L_mu = sum_i mean -Q_i1(o, a_1..mu_i(o_i)..a_n); gradients to the actors only."""
+        size, n = joint_obs.shape[0], self.n_agents
+        mu = self._policy(self.actor, b["obs"].transpose(0, 1))  # (n, B, A)
+        # critic i's joint action: the batch's actions with slot i replaced by mu_i(o_i)
+        own = self._own_slot
+        joint_actions = b["actions"].unsqueeze(0) * (1 - own) + mu.unsqueeze(2) * own
+        x = torch.cat([joint_obs.expand(n, size, -1), joint_actions.reshape(n, size, -1)], dim=2)
+        q = self.critic(x, groups=slice(0, n)).squeeze(-1)  # first twin of each agent, (n, B)
+        actor_loss = -q.mean(dim=1).sum()
+        loss = self._check("actor_loss", actor_loss)
+        params = list(self.actor.parameters())
+        # autograd.grad w.r.t. the actors only: the critics' weight gradients are never computed.
+        grads = torch.autograd.grad(actor_loss, params)
+        for p, g in zip(params, grads, strict=True):
+            p.grad = g
+        self._clip(self.actor)
+        self.actor_optimizer.step()
+        self.actor_steps += 1
+        return loss
+
+    def _clip(self, net: StackedMLP) -> None:
+        if self.spec.grad_clip is not None:
+            clip_group_grad_norms_(list(net.parameters()), net.groups, self.spec.grad_clip)
+
+    def _check(self, name: str, loss: torch.Tensor) -> float:
+        value = float(loss.detach())
+        if not np.isfinite(value):
+            raise NonFiniteError(
+                f"{name} is {value} at critic step {self.critic_steps + 1}; parameters not updated "
+                "by this loss (lower the learning rates or check rewards and observations)"
+            )
+        return value
+
+    def _check_parameters(self) -> None:
+        nets = [self.actor, self.critic] + ([self.cost_critic.net] if self.cost_critic else [])
+        sums = torch.stack([p.sum() for net in nets for p in net.parameters()])
+        if not bool(torch.isfinite(sums).all()):
+            raise NonFiniteError(
+                f"a network parameter became non-finite at step {self.critic_steps}"
+            )
+
+    # ----------------------------------------------------------------------------- state
+    def state_dict(self) -> dict[str, object]:
+        """Everything needed to continue exactly: networks, targets, optimizers, counters, RNGs."""
+        state: dict[str, object] = {
+            "shape": (self.n_agents, self.obs_dim, self.action_dim, self.n_twins),
+            "actor": self.actor.state_dict(),
+            "critic": self.critic.state_dict(),
+            "actor_target": self.actor_target.state_dict(),
+            "critic_target": self.critic_target.state_dict(),
+            "actor_optimizer": self.actor_optimizer.state_dict(),
+            "critic_optimizer": self.critic_optimizer.state_dict(),
+            "critic_steps": self.critic_steps,
+            "actor_steps": self.actor_steps,
+            "np_rng": copy.deepcopy(self.np_rng.bit_generator.state),
+            "smoothing_rng": self.smoothing_rng.get_state(),
+        }
+        if self.cost_critic is not None:
+            state["cost_critic"] = self.cost_critic.state_dict()
+        return copy.deepcopy(state)  # a snapshot, not views of the live tensors
+
+    def load_state_dict(self, state: Mapping[str, object]) -> None:
+        shape = (self.n_agents, self.obs_dim, self.action_dim, self.n_twins)
+        if tuple(state["shape"]) != shape:
+            raise ValueError(f"checkpoint shape {tuple(state['shape'])} != learner shape {shape}")
+        if ("cost_critic" in state) != (self.cost_critic is not None):
+            raise ValueError("checkpoint and learner disagree on having a SAILR cost critic")
+        self.actor.load_state_dict(state["actor"])
+        self.critic.load_state_dict(state["critic"])
+        self.actor_target.load_state_dict(state["actor_target"])
+        self.critic_target.load_state_dict(state["critic_target"])
+        self.actor_optimizer.load_state_dict(state["actor_optimizer"])
+        self.critic_optimizer.load_state_dict(state["critic_optimizer"])
+        self.critic_steps = int(state["critic_steps"])
+        self.actor_steps = int(state["actor_steps"])
+        self.np_rng.bit_generator.state = copy.deepcopy(state["np_rng"])
+        self.smoothing_rng.set_state(state["smoothing_rng"])
+        if self.cost_critic is not None:
+            self.cost_critic.load_state_dict(state["cost_critic"])
