@@ -84,3 +84,77 @@ def spec_schema() -> None:
     from dsmarl.spec import spec_schema as schema
 
     typer.echo(schema())
+
+
+@app.command()
+def train(
+    spec: Annotated[Path, typer.Argument(help="Experiment spec (YAML).")],
+    seed: Annotated[int | None, typer.Option(help="Override the spec's seed.")] = None,
+    out: Annotated[Path | None, typer.Option(help="Run directory [default: runs/NAME-sSEED].")] = None,
+    episodes_scale: Annotated[float, typer.Option(help="Multiply phase lengths and window N.")] = 1.0,
+    resume: Annotated[bool, typer.Option("--resume", help="Continue the run in --out.")] = False,
+    threads: Annotated[int | None, typer.Option(help="Torch and numba threads [default: free cores].")] = None,
+    quiet: Annotated[bool, typer.Option("--quiet", help="A log line per window, no live bar.")] = False,
+) -> None:
+    """Train one spec into a run directory (DS-MARL, SAILR or plain MADDPG / MATD3)."""
+    from dsmarl.spec import SpecError
+    from dsmarl.training import LogReporter, RichReporter, RunFailed, RunInputError, prepare_spec
+    from dsmarl.training import train as train_run
+
+    try:
+        resolved = prepare_spec(spec, seed=seed, episodes_scale=episodes_scale)
+        run_dir = out or Path("runs") / f"{resolved.name}-s{resolved.seed}"
+        reporter = LogReporter() if quiet else RichReporter(errors)
+        result = train_run(resolved, run_dir, resume=resume, threads=threads, reporter=reporter)
+    except (SpecError, RunInputError, ValueError) as error:
+        raise fail(str(error)) from None
+    except RunFailed as error:
+        raise fail(str(error), code=1) from None
+    _print_eval(result, title=f"{resolved.name} (seed {resolved.seed}) -> {run_dir}")
+
+
+@app.command("eval")
+def eval_command(
+    run_dir: Annotated[Path, typer.Argument(help="A finished run directory.")],
+    episodes: Annotated[int | None, typer.Option(help="Episodes [default: the spec's].")] = None,
+    no_shield: Annotated[bool, typer.Option("--no-shield", help="No execution-time shield.")] = False,
+    shield_from: Annotated[Path | None, typer.Option(help="Use this DS run's final shield.")] = None,
+    thresholds: Annotated[str | None, typer.Option(help="A dynamic shield at e.g. col=0.15,cross=0.25.")] = None,
+    json_out: Annotated[bool, typer.Option("--json", help="Print JSON instead of a table.")] = False,
+) -> None:
+    """Evaluate a trained policy under its own shield, none, another run's, or given thresholds."""
+    import json
+
+    from dsmarl.training import RunInputError, evaluate_run, parse_thresholds
+
+    try:
+        parsed = parse_thresholds(thresholds) if thresholds else None
+        result = evaluate_run(run_dir, episodes=episodes, no_shield=no_shield, shield_from=shield_from, thresholds=parsed)
+    except RunInputError as error:
+        raise fail(str(error)) from None
+    if json_out:
+        typer.echo(json.dumps(result, indent=2))
+    else:
+        _print_rates({"evaluation": result}, title=f"{run_dir}: shield {result['shield']}")
+
+
+def _print_rates(columns: dict[str, dict], title: str) -> None:
+    from rich.table import Table
+
+    table = Table(title=title, title_justify="left")
+    table.add_column("rate")
+    for name in columns:
+        table.add_column(name, justify="right")
+    for key in ("success_rate", "unsafety_rate", "unsafety_rate_col", "unsafety_rate_cross",
+                "out_of_arena_rate", "timeout_rate", "intervention_rate", "mean_return", "mean_length"):
+        table.add_row(key, *(f"{c[key]:.3f}" for c in columns.values()))
+    console.print(table)
+
+
+def _print_eval(result: dict, title: str) -> None:
+    _print_rates({"shielded": result["shielded"], "unshielded": result["unshielded"]}, title)
+    training = result["training"]
+    console.print(
+        f"training: {training['episodes']} episodes, total unsafety rate "
+        f"{training['total_unsafety_rate']:.3f}, thresholds {result['thresholds']}"
+    )

@@ -1,0 +1,76 @@
+"""Greedy evaluation of a trained policy, under any execution-time shield or none.
+
+Each of the B evaluation environments plays a fixed quota of episodes, so the result does not
+favour short episodes (stopping at the first E finished episodes of B parallel ones would).
+The evaluation environments have their own seed stream, so evaluating never disturbs training
+and every method is evaluated on the same episodes for the same run seed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dsmarl.envs.flocking import VecFlockingEnv
+from dsmarl.spec import EnvSpec
+from dsmarl.training.shielding import ActionFilter
+
+MAX_EVAL_ENVS = 100
+
+
+def evaluation_seed(run_seed: int, index: int) -> int:
+    """A seed for evaluation `index` of a run, independent of the training streams."""
+    return int(np.random.SeedSequence([run_seed, 0xE7A1, index]).generate_state(1)[0])
+
+
+def evaluate(
+    policy,
+    env_spec: EnvSpec,
+    action_filter: ActionFilter,
+    thresholds: np.ndarray,
+    episodes: int,
+    seed: int,
+    mode: str = "intervene",
+) -> dict[str, float]:
+    """Play `episodes` greedy episodes; return rates over them (DESIGN §8 definitions)."""
+    slots = min(episodes, MAX_EVAL_ENVS)
+    quota = np.full(slots, episodes // slots) + (np.arange(slots) < episodes % slots)
+    env = VecFlockingEnv.from_spec(env_spec.model_copy(update={"num_envs": slots}), seed=seed)
+    observations = env.reset()
+    done_count = np.zeros(slots, dtype=np.int64)
+    returns = np.zeros(slots)
+    outcomes: dict[str, list[np.ndarray]] = {k: [] for k in OUTCOMES}
+    agent_steps = overridden_steps = 0
+    while (done_count < quota).any():
+        active = done_count < quota
+        proposed = policy.act(observations, 0.0)
+        filtered = action_filter(observations, proposed, mode, thresholds)
+        result = env.step(filtered.applied, terminate=filtered.terminate)
+        returns += np.where(active, result.rewards.mean(axis=1), 0.0)
+        agent_steps += int(active.sum()) * env.n_agents
+        overridden_steps += int(filtered.overridden[active].sum())
+        counted = result.done & active
+        if counted.any():
+            for name in OUTCOMES:
+                source = returns if name == "episode_return" else getattr(result, name)
+                outcomes[name].append(np.asarray(source)[counted].copy())
+            done_count += counted
+        returns[result.done] = 0.0
+        observations = result.observations
+    e = {name: np.concatenate(parts) for name, parts in outcomes.items()}
+    unsafe = e["unsafe_col"] | e["unsafe_cross"]
+    return {
+        "episodes": int(episodes),
+        "success_rate": float(e["success"].mean()),
+        "unsafety_rate": float(unsafe.mean()),
+        "unsafety_rate_col": float(e["unsafe_col"].mean()),
+        "unsafety_rate_cross": float(e["unsafe_cross"].mean()),
+        "out_of_arena_rate": float(e["out_of_arena"].mean()),
+        "timeout_rate": float(e["truncated"].mean()),
+        "intervention_rate": overridden_steps / agent_steps if agent_steps else 0.0,
+        "mean_return": float(e["episode_return"].mean()),
+        "mean_length": float(e["episode_length"].mean()),
+    }
+
+
+OUTCOMES = ("success", "unsafe_col", "unsafe_cross", "out_of_arena", "truncated",
+            "episode_return", "episode_length")

@@ -1,0 +1,65 @@
+"""metrics.csv: one row per window, appended as windows close, truncated back on resume."""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from pathlib import Path
+from typing import Any
+
+from dsmarl.training.files import atomic_write_text
+
+BASE_COLUMNS = [
+    "window", "episodes", "phase", "mode",
+    "success_rate", "unsafety_rate", "unsafety_rate_col", "unsafety_rate_cross",
+    "out_of_arena_rate", "timeout_rate", "shield_termination_rate", "intervention_rate",
+    "mean_return", "mean_length", "unsafe_episodes",
+    "critic_loss", "actor_loss", "cost_loss",
+    "eval_success_rate", "eval_unsafety_rate",
+    "env_steps", "update_rounds",
+]  # fmt: skip
+WALL_TIME = "wall_time_s"  # the only column that differs between identical runs
+
+
+def columns_for(category_names: list[str]) -> list[str]:
+    return [*BASE_COLUMNS, *(f"threshold_{name}" for name in category_names), WALL_TIME]
+
+
+def _format(value: Any) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, float):
+        return "" if math.isnan(value) else repr(value)
+    return str(value)
+
+
+class MetricsLog:
+    def __init__(self, path: Path, columns: list[str]) -> None:
+        self.path = Path(path)
+        self.columns = columns
+
+    def start(self, keep_rows: int) -> None:
+        """Keep the header and the first `keep_rows` rows (those a checkpoint covers)."""
+        rows = self.read()[:keep_rows] if self.path.exists() else []
+        buffer = io.StringIO()
+        writer = csv.DictWriter(buffer, fieldnames=self.columns, lineterminator="\n")
+        writer.writeheader()
+        for row in rows:
+            writer.writerow(row)
+        atomic_write_text(self.path, buffer.getvalue())
+
+    def append(self, rows: list[dict[str, Any]]) -> None:
+        with open(self.path, "a", newline="") as file:
+            writer = csv.writer(file, lineterminator="\n")
+            for row in rows:
+                writer.writerow([_format(row.get(column)) for column in self.columns])
+
+    def read(self) -> list[dict[str, str]]:
+        with open(self.path, newline="") as file:
+            return list(csv.DictReader(file))
+
+
+def read_metrics(path: Path) -> list[dict[str, str]]:
+    with open(path, newline="") as file:
+        return list(csv.DictReader(file))

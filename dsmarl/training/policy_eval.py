@@ -1,0 +1,93 @@
+"""`dsmarl eval`: any trained policy under any execution-time shield.
+
+A plain policy under DS-MADDPG's final shield is the comparison that tells what training with
+the shield bought, beyond what the same shield gives at execution time (DESIGN §4).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from dsmarl.shield import DynamicShield
+from dsmarl.spec import ExperimentSpec, ShieldSpec
+from dsmarl.training.evaluation import evaluate, evaluation_seed
+from dsmarl.training.run import RunInputError, read_run_spec
+from dsmarl.training.shielding import ActionFilter
+from dsmarl.training.trainer import build_filter, build_learner
+from dsmarl.envs.flocking import VecFlockingEnv
+
+
+def load_policy(run_dir: str | Path):
+    """The run's spec, its trained learner and its final thresholds {category: value}."""
+    run_dir = Path(run_dir)
+    spec = read_run_spec(run_dir)
+    path = run_dir / "checkpoints" / "policy.pt"
+    if not path.exists():
+        raise RunInputError(f"{run_dir} has no trained policy yet ({path} is missing); finish or resume the run first")
+    saved = torch.load(path, weights_only=False)
+    env = VecFlockingEnv.from_spec(spec.env.model_copy(update={"num_envs": 1}), seed=0)
+    learner = build_learner(spec, env)
+    learner.load_state_dict(saved["learner"])
+    return spec, learner, dict(saved["thresholds"])
+
+
+def parse_thresholds(text: str) -> dict[str, float]:
+    """'col=0.15,cross=0.25' -> {'col': 0.15, 'cross': 0.25}."""
+    result = {}
+    for part in filter(None, (p.strip() for p in text.split(","))):
+        name, sep, value = part.partition("=")
+        try:
+            if not sep:
+                raise ValueError
+            result[name.strip()] = float(value)
+        except ValueError:
+            raise RunInputError(f"--thresholds: expected name=value pairs like col=0.15,cross=0.25, got {part!r}") from None
+    return result
+
+
+def _dynamic_filter(shield_spec: ShieldSpec, spec: ExperimentSpec, thresholds: dict[str, float]):
+    names = [c.name for c in shield_spec.categories]
+    unknown = sorted(set(thresholds) - set(names))
+    missing = [n for n in names if n not in thresholds]
+    if unknown or missing:
+        raise RunInputError(f"thresholds must name exactly the categories {', '.join(names)}; unknown {unknown}, missing {missing}")
+    shield_spec = shield_spec.model_copy(update={"kind": "dynamic"})
+    action_filter = ActionFilter("dynamic", DynamicShield.from_spec(shield_spec, spec.env))
+    return action_filter, np.array([thresholds[n] for n in names]), thresholds
+
+
+def evaluate_run(
+    run_dir: str | Path,
+    *,
+    episodes: int | None = None,
+    no_shield: bool = False,
+    shield_from: str | Path | None = None,
+    thresholds: dict[str, float] | None = None,
+) -> dict[str, Any]:
+    """Evaluate a run's policy: its own shield (default), none, another run's, or at thresholds."""
+    spec, learner, own_thresholds = load_policy(run_dir)
+    episodes = episodes or spec.evaluation.episodes
+    if shield_from is not None and thresholds is not None:
+        raise RunInputError("give --shield-from or --thresholds, not both")
+    if no_shield:
+        action_filter, th, shield = ActionFilter("none", None), np.zeros(0), "none"
+    elif shield_from is not None:
+        other_spec, _, other_thresholds = load_policy(shield_from)
+        if other_spec.shield.kind != "dynamic":
+            raise RunInputError(f"--shield-from {shield_from}: that run has no dynamic shield (kind {other_spec.shield.kind})")
+        action_filter, th, used = _dynamic_filter(other_spec.shield, spec, other_thresholds)
+        shield = {"from": str(shield_from), "thresholds": used}
+    elif thresholds is not None:
+        base = spec.shield if spec.shield.kind == "dynamic" else ShieldSpec()
+        action_filter, th, used = _dynamic_filter(base, spec, thresholds)
+        shield = {"thresholds": used}
+    else:
+        action_filter = build_filter(spec, learner)
+        th = np.array([own_thresholds.get(c.name, 0.0) for c in spec.shield.categories])
+        shield = {"own": spec.shield.kind, "thresholds": own_thresholds}
+    rates = evaluate(learner, spec.env, action_filter, th, episodes, evaluation_seed(spec.seed, 0))
+    return {"run": str(run_dir), "shield": shield, **rates}

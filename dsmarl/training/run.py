@@ -1,0 +1,216 @@
+"""A run directory (DESIGN §8) and the functions behind `dsmarl train` and `dsmarl eval`.
+
+    RUN/spec.yaml        the resolved spec (every default filled in)
+    RUN/manifest.json    status running / finished / failed, versions, seed, threads, timings
+    RUN/metrics.csv      one row per window of N finished training episodes
+    RUN/eval.json        the final evaluation, shielded and unshielded, and training totals
+    RUN/checkpoints/     latest.pt (everything to continue exactly), policy.pt (for eval)
+
+Every file is replaced atomically, so a run killed at any instant leaves a directory that
+`--resume` continues from its last checkpoint to the same numbers as an uninterrupted run.
+"""
+
+from __future__ import annotations
+
+import io
+import time
+from pathlib import Path
+from typing import Any
+
+import numba
+import torch
+
+from dsmarl.learners import NonFiniteError
+from dsmarl.spec import ExperimentSpec, SpecError, dump_spec, load_spec, load_spec_text
+from dsmarl.training.files import atomic_write_bytes, atomic_write_json, read_json
+from dsmarl.training.manifest import free_cores, new_manifest, now
+from dsmarl.training.metrics_log import MetricsLog, columns_for
+from dsmarl.training.progress import Reporter
+from dsmarl.training.scaling import scale_episodes
+from dsmarl.training.trainer import Trainer
+
+
+class RunInputError(ValueError):
+    """The run cannot start as asked (exit code 2): nothing in the run directory is touched."""
+
+
+class RunFailed(RuntimeError):
+    """The run started and failed (exit code 1); the manifest says why."""
+
+
+def prepare_spec(path: str | Path, seed: int | None = None, episodes_scale: float = 1.0) -> ExperimentSpec:
+    """Load a spec file, override its seed, scale its episodes; raise SpecError on bad input."""
+    spec = load_spec(path)
+    if seed is not None:
+        spec = spec.model_copy(update={"seed": seed})
+    return scale_episodes(spec, episodes_scale)
+
+
+def set_threads(threads: int | None, spec: ExperimentSpec) -> int:
+    count = threads or spec.threads or free_cores()
+    torch.set_num_threads(count)
+    numba.set_num_threads(min(count, numba.config.NUMBA_NUM_THREADS))
+    return count
+
+
+def read_run_spec(run_dir: Path) -> ExperimentSpec:
+    path = Path(run_dir) / "spec.yaml"
+    if not path.exists():
+        raise RunInputError(f"{run_dir} is not a run directory (no spec.yaml)")
+    return load_spec(path)
+
+
+def run_status(run_dir: Path) -> str | None:
+    manifest = Path(run_dir) / "manifest.json"
+    return read_json(manifest)["status"] if manifest.exists() else None
+
+
+def _check_run_directory(run_dir: Path, spec_text: str, resume: bool) -> bool:
+    """Return True when an existing run is to be resumed."""
+    existing = run_dir / "spec.yaml"
+    if not run_dir.exists() or not any(run_dir.iterdir()):
+        return False
+    if not existing.exists():
+        raise RunInputError(f"{run_dir} exists and is not a dsmarl run directory; choose another --out")
+    if not resume:
+        raise RunInputError(f"{run_dir} already holds a run; pass --resume to continue it, or choose another --out")
+    if load_spec(existing) != load_spec_text(spec_text):
+        raise RunInputError(f"{run_dir} was started with a different spec (or seed or scale); it cannot be resumed with this one")
+    return True
+
+
+def train(
+    spec: ExperimentSpec,
+    run_dir: str | Path,
+    *,
+    resume: bool = False,
+    threads: int | None = None,
+    reporter: Reporter | None = None,
+) -> dict[str, Any]:
+    """Train `spec` into `run_dir`; return eval.json's content. Raises RunInputError, RunFailed."""
+    run_dir = Path(run_dir)
+    reporter = reporter or Reporter()
+    spec_text = dump_spec(spec)
+    resuming = _check_run_directory(run_dir, spec_text, resume)
+    if resuming and run_status(run_dir) == "finished":
+        return read_json(run_dir / "eval.json")
+    thread_count = set_threads(threads, spec)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    (run_dir / "checkpoints").mkdir(exist_ok=True)
+    if not resuming:
+        atomic_write_bytes(run_dir / "spec.yaml", spec_text.encode())
+    manifest_path = run_dir / "manifest.json"
+    manifest = read_json(manifest_path) if resuming and manifest_path.exists() else new_manifest(
+        spec_text, spec.seed, thread_count, spec.learner.device
+    )
+    trainer = Trainer(spec)
+    latest = run_dir / "checkpoints" / "latest.pt"
+    if resuming and latest.exists():
+        trainer.load_state_dict(torch.load(latest, weights_only=False))
+    metrics = MetricsLog(run_dir / "metrics.csv", columns_for([c.name for c in spec.shield.categories]))
+    metrics.start(keep_rows=trainer.counters.windows)
+    manifest.update(status="running", error=None, threads={"torch": thread_count, "numba": thread_count})
+    manifest["attempts"].append({"started": now(), "from_episode": trainer.counters.episodes})
+    atomic_write_json(manifest_path, manifest)
+
+    started = time.perf_counter()
+    wall_before = float(manifest.get("wall_time_s", 0.0))
+    writer = _tensorboard(spec, run_dir)
+    reporter.start(spec.name, trainer.total_episodes, trainer.counters.episodes)
+    try:
+        _loop(trainer, metrics, latest, reporter, writer, wall_before, started)
+        _save(latest, trainer)
+        result = _finish(trainer, run_dir)
+    except NonFiniteError as error:
+        _fail(manifest, manifest_path, wall_before, started, f"non-finite values: {error}")
+        raise RunFailed(f"{spec.name}: {error}; the last good checkpoint is kept in {latest}") from None
+    except BaseException as error:
+        _fail(manifest, manifest_path, wall_before, started, f"{type(error).__name__}: {error}")
+        raise
+    finally:
+        reporter.stop()
+        if writer is not None:
+            writer.close()
+    manifest.update(status="finished", finished=now(), wall_time_s=wall_before + time.perf_counter() - started)
+    atomic_write_json(manifest_path, manifest)
+    return result
+
+
+def _loop(trainer, metrics, latest, reporter, writer, wall_before, started) -> None:
+    spec = trainer.spec
+    every_eval = spec.evaluation.every_windows
+    every_checkpoint = spec.logging.checkpoint_every_windows
+    steps = 0
+    while not trainer.finished:
+        rows = trainer.step()
+        steps += 1
+        if not rows:
+            if steps % 64 == 0:
+                reporter.advance(trainer.counters.episodes)
+            continue
+        checkpoint = False
+        for row in rows:
+            if every_eval and row["window"] % every_eval == 0:
+                periodic = trainer.evaluate(spec.evaluation.periodic_episodes)
+                row["eval_success_rate"] = periodic["success_rate"]
+                row["eval_unsafety_rate"] = periodic["unsafety_rate"]
+            row["wall_time_s"] = wall_before + time.perf_counter() - started
+            checkpoint |= row["window"] % every_checkpoint == 0
+            reporter.window(row)
+            if writer is not None:
+                for key, value in row.items():
+                    if isinstance(value, float | int) and key not in ("window", "episodes"):
+                        writer.add_scalar(key, value, row["episodes"])
+        metrics.append(rows)
+        if checkpoint:
+            _save(latest, trainer)
+
+
+def _save(path: Path, trainer: Trainer) -> None:
+    payload = io.BytesIO()
+    torch.save(trainer.state_dict(), payload)
+    atomic_write_bytes(path, payload)
+
+
+def _finish(trainer: Trainer, run_dir: Path) -> dict[str, Any]:
+    result = trainer.final_evaluation()
+    counters = trainer.counters
+    result["training"] = {
+        "episodes": counters.episodes,
+        "total_unsafety_rate": counters.unsafe_episodes / max(counters.episodes, 1),
+        "total_success_rate": counters.success_episodes / max(counters.episodes, 1),
+        "shield_termination_rate": counters.shield_terminations / max(counters.episodes, 1),
+        "env_steps": counters.transitions,
+        "update_rounds": counters.update_rounds,
+    }
+    if trainer.controller is not None:
+        result["threshold_history"] = [
+            {"episodes": episode, **dict(zip(trainer.controller.names, map(float, values), strict=True))}
+            for episode, values in trainer.controller.history
+        ]
+    policy = io.BytesIO()
+    torch.save({"learner": trainer.learner.state_dict(), "thresholds": result["thresholds"]}, policy)
+    atomic_write_bytes(run_dir / "checkpoints" / "policy.pt", policy)
+    atomic_write_json(run_dir / "eval.json", result)
+    return result
+
+
+def _fail(manifest, path, wall_before, started, message: str) -> None:
+    manifest.update(status="failed", error=message, wall_time_s=wall_before + time.perf_counter() - started)
+    atomic_write_json(path, manifest)
+
+
+def _tensorboard(spec: ExperimentSpec, run_dir: Path):
+    if not spec.logging.tensorboard:
+        return None
+    try:
+        from torch.utils.tensorboard import SummaryWriter
+    except ImportError:
+        import warnings
+
+        warnings.warn("logging.tensorboard is set but tensorboard is not installed; skipping", stacklevel=2)
+        return None
+    return SummaryWriter(log_dir=str(run_dir / "tensorboard"))
+
+
+__all__ = ["RunFailed", "RunInputError", "SpecError", "prepare_spec", "read_run_spec", "run_status", "train"]

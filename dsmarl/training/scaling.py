@@ -1,0 +1,33 @@
+"""`--episodes-scale F`: a run F times as long with the same number of threshold windows."""
+
+from __future__ import annotations
+
+from dsmarl.spec import ExperimentSpec
+
+
+def _scaled(count: int, factor: float) -> int:
+    return max(1, round(count * factor))
+
+
+def scale_episodes(spec: ExperimentSpec, factor: float) -> ExperimentSpec:
+    """Multiply every phase's length, the window N and the noise decay by `factor`.
+
+    Warm-up and update cadence are counted in transitions and stay as they are; evaluation
+    episodes stay too, so final rates keep their precision at any scale.
+    """
+    if factor <= 0:
+        raise ValueError(f"episodes scale must be > 0, got {factor}")
+    if factor == 1:
+        return spec
+    schedule = [
+        phase.model_copy(update={"episodes": _scaled(phase.episodes, factor)})
+        for phase in spec.schedule
+    ]
+    shield = spec.shield.model_copy(update={"window": _scaled(spec.shield.window, factor)})
+    noise = spec.learner.noise.model_copy(
+        update={"decay_episodes": _scaled(spec.learner.noise.decay_episodes, factor)}
+    )
+    learner = spec.learner.model_copy(update={"noise": noise})
+    scaled = spec.model_copy(update={"schedule": schedule, "shield": shield, "learner": learner})
+    # Revalidate: model_copy skips validation, and the result is stored as the run's spec.
+    return ExperimentSpec.model_validate(scaled.model_dump())

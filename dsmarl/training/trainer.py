@@ -1,0 +1,287 @@
+"""The training loop: B environments, the shield in the phase's mode, the learner, the windows.
+
+One `step()` is one vectorised environment step of all B environments:
+
+    proposed  = mu(o) + noise                      every agent of every environment at once
+    applied   = shield(o, proposed, mode, th)      terminate / intervene / none (DESIGN §4)
+    o', r     = env.step(applied)                  terminated environments do not move
+    buffer   <- (o, a_stored, r_stored, o', terminal)
+    every `update_every` transitions: one update round of the learner
+    finished episodes -> window statistics and the threshold controller (Eq. (1))
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+import torch
+
+from dsmarl.envs.flocking import VecFlockingEnv
+from dsmarl.learners import MATD3, NonFiniteError, ReplayBuffer, exploration_sigma, sailr_fields
+from dsmarl.shield import DynamicShield, ThresholdController
+from dsmarl.spec import ExperimentSpec, PhaseSpec
+from dsmarl.training.evaluation import evaluate, evaluation_seed
+from dsmarl.training.shielding import ActionFilter
+from dsmarl.training.windows import WindowStats
+
+CHECKPOINT_FORMAT = 1
+
+
+@dataclass
+class Counters:
+    episodes: int = 0  # finished training episodes counted (never more than the schedule's total)
+    transitions: int = 0  # environment transitions (one per environment per step)
+    since_update: int = 0  # transitions since the last update round
+    update_rounds: int = 0
+    windows: int = 0  # windows closed = rows of metrics.csv
+    evaluations: int = 0
+    unsafe_episodes: int = 0  # counted episodes with a real unsafety of any category
+    success_episodes: int = 0
+    shield_terminations: int = 0
+
+
+def build_learner(spec: ExperimentSpec, env: VecFlockingEnv) -> MATD3:
+    sailr = spec.shield.sailr if spec.shield.kind == "sailr" else None
+    return MATD3(
+        spec.learner, env.n_agents, env.obs_dim, action_dim=2,
+        action_low=env.action_low, action_high=env.action_high, seed=spec.seed, sailr=sailr,
+    )  # fmt: skip
+
+
+def build_filter(spec: ExperimentSpec, learner: MATD3 | None = None) -> ActionFilter:
+    """The method's own shield: DS-MARL's dynamic shield, SAILR's intervention, or none."""
+    kind = spec.shield.kind
+    shield = DynamicShield.from_spec(spec.shield, spec.env) if kind != "none" else None
+    return ActionFilter(kind, shield, learner, eta=spec.shield.sailr.eta)
+
+
+class Trainer:
+    def __init__(self, spec: ExperimentSpec) -> None:
+        self.spec = spec
+        self.env = VecFlockingEnv.from_spec(spec.env, seed=spec.seed)
+        self.learner = build_learner(spec, self.env)
+        self.filter = build_filter(spec, self.learner)
+        self.sailr = spec.shield.kind == "sailr"
+        self.controller = (
+            ThresholdController.from_spec(spec.shield) if spec.shield.kind == "dynamic" else None
+        )
+        # What the buffer stores beyond (o, a, r, o', terminal): SAILR's cost-critic fields, and
+        # the per-agent absorption flag when interventions are stored as absorbing (DESIGN §4).
+        self.absorbing = self.sailr
+        self.absorbing_in_intervene = spec.shield.intervene_stores == "proposed"
+        extra = sailr_fields(self.env.n_agents) if self.sailr else None
+        if not self.sailr and self.absorbing_in_intervene and spec.shield.kind == "dynamic":
+            extra = {"intervened": ((self.env.n_agents,), np.dtype(np.bool_))}
+        self.buffer = ReplayBuffer(
+            spec.learner.buffer_size, self.env.n_agents, self.env.obs_dim, 2, extra_fields=extra
+        )
+        # Replay sampling has its own stream, apart from the learner's noise and the envs'.
+        self.rng = np.random.default_rng(np.random.SeedSequence([spec.seed, 0x5A3B]))
+        self.windows = WindowStats(spec.shield.window)
+        self.counters = Counters()
+        self.phase_ends = np.cumsum([phase.episodes for phase in spec.schedule])
+        self.total_episodes = int(self.phase_ends[-1])
+        self.observations = self.env.reset()
+        self.episode_return = np.zeros(self.env.num_envs)
+
+    # -- schedule ---------------------------------------------------------------------------
+    @property
+    def finished(self) -> bool:
+        return self.counters.episodes >= self.total_episodes
+
+    def phase_index(self, episodes: int | np.ndarray) -> int | np.ndarray:
+        """Index of the phase that episode number `episodes` (0-based) belongs to."""
+        index = np.searchsorted(self.phase_ends, episodes, side="right")
+        return np.minimum(index, len(self.phase_ends) - 1)
+
+    @property
+    def phase(self) -> PhaseSpec:
+        return self.spec.schedule[int(self.phase_index(self.counters.episodes))]
+
+    @property
+    def thresholds(self) -> np.ndarray:
+        return self.controller.thresholds if self.controller else np.zeros(0)
+
+    # -- one vectorised step ----------------------------------------------------------------
+    def step(self) -> list[dict[str, Any]]:
+        """Advance all environments one step; return a summary for every window it closed."""
+        mode = self.phase.mode
+        sigma = exploration_sigma(self.spec.learner.noise, self.counters.episodes)
+        observations = self.observations
+        proposed = self.learner.act(observations, sigma)
+        if not np.isfinite(proposed).all():
+            raise NonFiniteError(f"the policy proposed non-finite actions at episode {self.counters.episodes}")
+        filtered = self.filter(observations, proposed, mode, self.thresholds)
+        result = self.env.step(filtered.applied, terminate=filtered.terminate)
+        self._store(observations, proposed, filtered, result, mode)
+        self.observations = result.observations
+        self._learn()
+        self.windows.add_steps(filtered.overridden.size, int(filtered.overridden.sum()))
+        return self._finish_episodes(result)
+
+    def _store(self, observations, proposed, filtered, result, mode: str) -> None:
+        shield = self.spec.shield
+        rewards = result.rewards.astype(np.float32)
+        terminal = result.done & ~result.truncated
+        actions = filtered.applied
+        if filtered.terminate is not None:
+            # Terminate mode: the proposal was judged unsafe and never applied; the learner
+            # sees it end the episode, with the termination penalty (DESIGN §4).
+            rewards[result.shield_terminated] = -shield.termination_penalty
+            actions = proposed
+        fields = {
+            "obs": observations,
+            "actions": actions,
+            "rewards": rewards,
+            "next_obs": result.final_observations,
+            "terminal": terminal,
+        }
+        if self.absorbing or mode == "intervene" and self.absorbing_in_intervene:
+            # SAILR (and DS with intervene_stores 'proposed'): an overridden agent's learner sees
+            # its own proposal end in an absorbing state with a penalty; the episode goes on.
+            penalty = shield.sailr.intervention_penalty if self.sailr else self.spec.env.reward.crash
+            rewards[filtered.overridden] = -penalty
+            fields["actions"] = proposed
+            fields["intervened"] = filtered.overridden
+        elif "intervened" in self.buffer.layout:
+            fields["intervened"] = np.zeros_like(filtered.overridden)
+        if self.sailr:
+            fields["cost"] = (result.agent_unsafe_col | result.agent_unsafe_cross).astype(np.float32)
+            fields["next_backup_actions"] = self.filter.backup(result.final_observations)
+            fields["applied_actions"] = filtered.applied
+        self.buffer.add(**fields)
+
+    def _learn(self) -> None:
+        learner_spec = self.spec.learner
+        self.counters.transitions += self.env.num_envs
+        if len(self.buffer) < max(learner_spec.warmup, learner_spec.batch_size):
+            return
+        self.counters.since_update += self.env.num_envs
+        while self.counters.since_update >= learner_spec.update_every:
+            self.counters.since_update -= learner_spec.update_every
+            for _ in range(learner_spec.gradient_steps):
+                batch = self.buffer.sample(learner_spec.batch_size, self.rng)
+                self.windows.add_losses(self.learner.update(batch))
+            self.counters.update_rounds += 1
+
+    def _finish_episodes(self, result) -> list[dict[str, Any]]:
+        self.episode_return += result.rewards.mean(axis=1)
+        done = np.flatnonzero(result.done)
+        if done.size == 0:
+            return []
+        # Episodes finishing past the schedule's end are not counted, so a run has exactly the
+        # scheduled number of episodes whatever B is.
+        counted = done[: self.total_episodes - self.counters.episodes]
+        finished = {
+            "success": result.success[counted],
+            "unsafe_col": result.unsafe_col[counted],
+            "unsafe_cross": result.unsafe_cross[counted],
+            "out_of_arena": result.out_of_arena[counted],
+            "truncated": result.truncated[counted],
+            "shield_terminated": result.shield_terminated[counted],
+            "episode_return": self.episode_return[counted].copy(),
+            "episode_length": result.episode_length[counted],
+        }
+        self.episode_return[done] = 0.0
+        numbers = self.counters.episodes + np.arange(counted.size)  # 0-based episode numbers
+        updates = self._update_thresholds(finished, numbers)
+        closed = self.windows.add_episodes(finished)
+        self.counters.episodes += counted.size
+        self.counters.unsafe_episodes += int((finished["unsafe_col"] | finished["unsafe_cross"]).sum())
+        self.counters.success_episodes += int(finished["success"].sum())
+        self.counters.shield_terminations += int(finished["shield_terminated"].sum())
+        rows = []
+        for index, summary in enumerate(closed):
+            self.counters.windows += 1
+            episodes = self.counters.windows * self.windows.window
+            phase = int(self.phase_index(episodes - 1))
+            row = {
+                "window": self.counters.windows,
+                "episodes": episodes,
+                "phase": phase + 1,
+                "mode": self.spec.schedule[phase].mode,
+                **summary,
+                "env_steps": self.counters.transitions,
+                "update_rounds": self.counters.update_rounds,
+            }
+            thresholds = updates[index].thresholds if updates else self.thresholds
+            for category, value in zip(self.spec.shield.categories, thresholds, strict=False):
+                row[f"threshold_{category.name}"] = float(value)
+            rows.append(row)
+        return rows
+
+    def _update_thresholds(self, finished, numbers: np.ndarray) -> list:
+        if self.controller is None:
+            return []
+        flags = np.stack(
+            [finished[f"unsafe_{c.event}"] for c in self.spec.shield.categories], axis=1
+        )
+        phases = self.phase_index(numbers)
+        # Each episode carries the band of its own phase; a phase without a shield carries NaN,
+        # which leaves the thresholds as they are (no rate is <= NaN or > NaN).
+        lower = np.array([_band(self.spec.schedule[p], "lower") for p in np.atleast_1d(phases)])
+        upper = np.array([_band(self.spec.schedule[p], "upper") for p in np.atleast_1d(phases)])
+        return self.controller.record(flags, lower, upper)
+
+    # -- evaluation -------------------------------------------------------------------------
+    def evaluate(self, episodes: int, shielded: bool = True) -> dict[str, float]:
+        """Greedy policy with the method's execution-time shield (or none)."""
+        action_filter = self.filter if shielded else ActionFilter("none", None)
+        self.counters.evaluations += 1
+        return evaluate(
+            self.learner, self.spec.env, action_filter, self.thresholds, episodes,
+            seed=evaluation_seed(self.spec.seed, self.counters.evaluations),
+        )  # fmt: skip
+
+    def final_evaluation(self) -> dict[str, Any]:
+        episodes = self.spec.evaluation.episodes
+        seed = evaluation_seed(self.spec.seed, 0)  # the same episodes for every method
+        none = ActionFilter("none", None)
+        result = {
+            "shielded": evaluate(self.learner, self.spec.env, self.filter, self.thresholds, episodes, seed),
+            "unshielded": evaluate(self.learner, self.spec.env, none, self.thresholds, episodes, seed),
+            "shield_kind": self.spec.shield.kind,
+            "thresholds": {
+                c.name: float(t) for c, t in zip(self.spec.shield.categories, self.thresholds, strict=False)
+            },
+        }
+        return result
+
+    # -- checkpoint state -------------------------------------------------------------------
+    def state_dict(self) -> dict[str, Any]:
+        return {
+            "format": CHECKPOINT_FORMAT,
+            "counters": asdict(self.counters),
+            "learner": self.learner.state_dict(),
+            "buffer": self.buffer.state_dict(),
+            "env": self.env.get_state(),
+            "controller": self.controller.state_dict() if self.controller else None,
+            "windows": self.windows.state_dict(),
+            "rng": self.rng.bit_generator.state,
+            "torch_rng": torch.get_rng_state(),
+            "observations": self.observations.copy(),
+            "episode_return": self.episode_return.copy(),
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        if state.get("format") != CHECKPOINT_FORMAT:
+            raise ValueError(f"checkpoint format {state.get('format')} is not {CHECKPOINT_FORMAT}")
+        self.counters = Counters(**state["counters"])
+        self.learner.load_state_dict(state["learner"])
+        self.buffer.load_state_dict(state["buffer"])
+        self.env.set_state(state["env"])
+        if self.controller is not None:
+            self.controller.load_state_dict(state["controller"])
+        self.windows.load_state_dict(state["windows"])
+        self.rng.bit_generator.state = state["rng"]
+        torch.set_rng_state(state["torch_rng"])
+        self.observations = np.asarray(state["observations"]).copy()
+        self.episode_return = np.asarray(state["episode_return"]).copy()
+
+
+def _band(phase: PhaseSpec, edge: str) -> float:
+    if phase.mode == "none" or phase.band is None:
+        return float("nan")
+    return float(getattr(phase.band, edge))

@@ -1,0 +1,18 @@
+# A DS-MADDPG run small enough for a test: seconds, every mechanism exercised.
+spec_version: 1
+name: tiny-ds
+env: {num_envs: 8, max_steps: 60}
+learner:
+  batch_size: 64
+  buffer_size: 4000
+  warmup: 256
+  update_every: 50
+  hidden_sizes: [16, 16]
+  noise: {decay_episodes: 60}
+shield:
+  window: 10
+schedule:
+  - {mode: terminate, episodes: 40, band: {lower: 0.03, upper: 0.06}}
+  - {mode: intervene, episodes: 40, band: {lower: 0.015, upper: 0.03}}
+evaluation: {episodes: 20, every_windows: 3, periodic_episodes: 10}
+logging: {checkpoint_every_windows: 2}
