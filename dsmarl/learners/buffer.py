@@ -64,18 +64,18 @@ class ReplayBuffer:
         if missing or unknown:
             raise KeyError(f"fields missing {sorted(missing)}, unknown {sorted(unknown)}")
         count = len(fields["obs"])
+        for name, value in fields.items():
+            expected = (count, *self.layout[name][0])
+            if np.shape(value) != expected:
+                raise ValueError(f"field {name!r} has shape {np.shape(value)}, expected {expected}")
         if count == 0:
             return
-        if count > self.capacity:  # only the newest `capacity` rows can survive anyway
-            fields = {k: np.asarray(v)[-self.capacity :] for k, v in fields.items()}
-            count = self.capacity
-        rows = (self.pos + np.arange(count)) % self.capacity
+        # Only the newest `capacity` rows of a block larger than the buffer survive; they land where
+        # writing the whole block row by row would have left them.
+        kept = min(count, self.capacity)
+        rows = (self.pos + count - kept + np.arange(kept)) % self.capacity
         for name, value in fields.items():
-            value = np.asarray(value)
-            expected = (count, *self.layout[name][0])
-            if value.shape != expected:
-                raise ValueError(f"field {name!r} has shape {value.shape}, expected {expected}")
-            self.data[name][rows] = value
+            self.data[name][rows] = np.asarray(value)[count - kept :]
         self.pos = (self.pos + count) % self.capacity
         self.size = min(self.size + count, self.capacity)
 

@@ -2,8 +2,8 @@
 
     Q_c(o_i, a_i) <- c_i + cost_gamma * (1 - terminal) * Q_c'(o'_i, backup(o'_i))
 
-The backup actions at o' come with the batch (the shield computes them); this module knows nothing of
-the shield. SAILR intervenes where Q_c(o_i, a_i) - Q_c(o_i, backup(o_i)) > eta.
+The backup actions at o' come with the batch (the shield computes them); this module knows
+nothing of the shield. SAILR intervenes where Q_c(o_i, a_i) - Q_c(o_i, backup(o_i)) > eta.
 """
 
 from __future__ import annotations

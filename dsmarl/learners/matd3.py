@@ -1,4 +1,4 @@
-"""MATD3 (Ackermann et al. 2019) with all agents batched; MADDPG (Lowe et al. 2017) is its special case.
+"""MATD3 (Ackermann et al. 2019), all agents batched; MADDPG (Lowe et al. 2017) as a special case.
 
 Agent i has a deterministic actor mu_i(o_i) (tanh scaled to the action bounds) and centralized
 critics Q_ik(o, a) over all observations o = (o_1..o_n) and actions a = (a_1..a_n), k = 1..K
@@ -11,17 +11,18 @@ critics Q_ik(o, a) over all observations o = (o_1..o_n) and actions a = (a_1..a_
     L_mu  = sum_i mean_batch -Q_i1(o, a_1..mu_i(o_i)..a_n)    other agents' actions from the batch
     theta' <- (1 - tau) theta' + tau theta                     actors' and critics' targets
 
-MADDPG: K = 1, target_noise = 0, policy_delay = 1. Each agent's networks are one group of a stacked
-`StackedMLP` (groups: actors [agent], critics [twin * n + agent]); one Adam updates all actors, one all
-critics. Adam is elementwise, so one optimizer over stacked weights takes exactly the per-agent steps.
-Gradient norms are clipped per group, i.e. per agent's network, as clip_grad_norm_ per network would.
+MADDPG: K = 1, target_noise = 0, policy_delay = 1. Each agent's networks are one group of a
+stacked `StackedMLP` (groups: actors [agent], critics [twin * n + agent]); one Adam updates all
+actors, one all critics. Adam is elementwise, so one optimizer over stacked weights takes exactly
+the per-agent steps. Gradient norms are clipped per group, i.e. per network (each twin critic is
+its own network), as clip_grad_norm_ on each agent's network would.
 
 Batch format (numpy arrays or tensors; B transitions, n agents, D obs dim, A action dim):
     obs (B, n, D), actions (B, n, A), rewards (B, n), next_obs (B, n, D), terminal (B,) bool,
-    optional intervened (B, n) bool: SAILR's absorbing transition for agent i's learner (no bootstrap
-    for that agent, the episode itself goes on); with SAILR: cost (B, n), next_backup_actions (B, n, A),
-    optional applied_actions (B, n, A) (the actions actually applied, which the cost critic learns
-    from; default: actions).
+    optional intervened (B, n) bool: SAILR's absorbing transition for agent i's learner (no
+    bootstrap for that agent; the episode itself goes on);
+    with SAILR: cost (B, n), next_backup_actions (B, n, A), optional applied_actions (B, n, A)
+    (the actions actually applied, which the cost critic learns from; default: actions).
 """
 
 from __future__ import annotations
@@ -142,7 +143,7 @@ class MATD3:
 
     @torch.no_grad()
     def act(self, observations: np.ndarray, sigma: float = 0.0) -> np.ndarray:
-        """observations (B, n, D) -> actions (B, n, A): mu(o) + N(0, sigma^2), clipped to the bounds.
+        """observations (B, n, D) -> actions (B, n, A): mu(o) + N(0, sigma^2), clipped to bounds.
 
         sigma 0 is the greedy policy and draws no noise.
         """
@@ -154,7 +155,7 @@ class MATD3:
 
     @torch.no_grad()
     def cost_values(self, observations: np.ndarray, actions: np.ndarray) -> np.ndarray:
-        """SAILR: each agent's Q_c(o_i, a_i) (B, n) for observations (B, n, D), actions (B, n, A)."""
+        """SAILR: each agent's Q_c(o_i, a_i) (B, n); observations (B, n, D), actions (B, n, A)."""
         if self.cost_critic is None:
             raise RuntimeError("cost_values needs a learner built with sailr=SailrSpec(...)")
         obs = torch.as_tensor(observations, dtype=torch.float32, device=self.device)
@@ -170,7 +171,7 @@ class MATD3:
 
     @torch.no_grad()
     def target_actions(self, next_obs: torch.Tensor) -> torch.Tensor:
-        """a' (B, n, A) = clip(mu'(o') + clip(eps, -c, c), low, high); eps drawn only if smoothing."""
+        """a' (B, n, A) = clip(mu'(o') + clip(eps, -c, c), low, high); eps drawn if smoothing."""
         next_actions = self._policy(self.actor_target, next_obs.transpose(0, 1)).transpose(0, 1)
         if self.target_noise > 0:
             eps = torch.randn(
@@ -203,7 +204,7 @@ class MATD3:
 
     # ----------------------------------------------------------------------------- update
     def update(self, batch: Batch) -> dict[str, float]:
-        """One gradient step of the critics (and cost critic); actors and targets when the delay says.
+        """One gradient step of the critics (and cost critic); actors and targets as the delay says.
 
         Returns the losses, averaged over agents (critic: also over twins), as floats.
         Raises NonFiniteError (before stepping) if a loss is NaN or infinite.

@@ -1,4 +1,4 @@
-"""Stacked MLPs: G independent networks of the same shape evaluated with one batched matmul per layer.
+"""Stacked MLPs: G same-shaped networks evaluated with one batched matmul per layer.
 
 Group g's layer k is `weights[k][g]` (in, out) and `biases[k][g]` (1, out); a forward pass over
 inputs (G, B, in) is one `torch.baddbmm` per layer instead of G separate `nn.Linear` calls. Agents'
@@ -7,6 +7,7 @@ actors are G = n_agents groups; their critics G = n_agents (or 2 n_agents with t
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 
@@ -31,7 +32,7 @@ class StackedMLP(nn.Module):
         sizes = [in_dim, *hidden_sizes, out_dim]
         self.weights = nn.ParameterList()
         self.biases = nn.ParameterList()
-        for fan_in, fan_out in zip(sizes[:-1], sizes[1:], strict=True):
+        for fan_in, fan_out in itertools.pairwise(sizes):
             # nn.Linear's default init (kaiming_uniform with a=sqrt(5) reduces to this bound), so a
             # stacked network starts from the same distribution as a per-agent nn.Linear stack.
             bound = 1.0 / math.sqrt(fan_in)

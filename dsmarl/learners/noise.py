@@ -8,7 +8,7 @@ from dsmarl.spec.learner import NoiseSpec
 
 
 def exploration_sigma(noise: NoiseSpec, episodes_done: int) -> float:
-    """sigma after `episodes_done` finished episodes: linear from sigma_start to sigma_end, then flat."""
+    """sigma after `episodes_done` finished episodes: linear from sigma_start to sigma_end."""
     progress = min(max(episodes_done, 0) / noise.decay_episodes, 1.0)
     return noise.sigma_start + progress * (noise.sigma_end - noise.sigma_start)
 

@@ -9,6 +9,7 @@ shape (one (B, n, A) draw from the same generator) so that both see the same smo
 from __future__ import annotations
 
 import copy
+import itertools
 
 import torch
 from torch import nn
@@ -19,7 +20,7 @@ from dsmarl.learners.networks import StackedMLP
 
 def _mlp(sizes: list[int]) -> nn.Sequential:
     layers: list[nn.Module] = []
-    for k, (a, b) in enumerate(zip(sizes[:-1], sizes[1:], strict=True)):
+    for k, (a, b) in enumerate(itertools.pairwise(sizes)):
         layers.append(nn.Linear(a, b))
         if k < len(sizes) - 2:
             layers.append(nn.ReLU())

@@ -1,0 +1,153 @@
+"""Training throughput benchmarks.
+
+(a) `update_round`: one update round (spec.gradient_steps = 1 gradient step) of the batched learner
+    (dsmarl.learners.MATD3) against the plain per-agent reference (dsmarl.learners.reference: one
+    module and optimizer per agent, a Python loop) on the same batch, in the same process.
+    Default shape: batch 1024, 3 agents, obs 15, actions 2, hidden 64x64, torch threads 2.
+
+FLOPs counted for a round (a multiply-add = 2 FLOPs; only the matrix products, which dominate;
+elementwise ops, Adam and clipping are left out). With layer sizes s_0..s_L, one forward pass of
+one network over B rows costs F(s) = 2 B sum_l s_l s_(l+1); its backward costs 2 F (gradients of the
+weights and of the inputs), minus the input gradient of the first layer when the input is data
+(2 B s_0 s_1). Actor sizes (D, h.., A), critic sizes (n (D + A), h.., 1), K critics per agent
+(K = 2 for MATD3), n agents, one round:
+
+    targets:   n F(actor) + n K F(critic)                          (no backward)
+    critics:   n K [F(critic) + 2 F(critic) - 2 B s_0 s_1]
+    actors (every policy_delay-th step; counted as a fraction 1 / policy_delay):
+               n [F(actor) + 2 F(actor) - 2 B D h_1]               actor forward + backward
+             + n [F(critic) + F(critic) - 2 B s_1 h_... ]          critic forward + input gradient
+
+The critic in the actor loss needs input gradients only (no weight gradients): its backward costs
+one F. This count is the work of the algorithm, not of an implementation, so the same number is
+used for both; the reference does more (it also computes the critics' weight gradients in the
+actor step), which is part of what batching saves.
+
+(b) is added by the training loop's benchmark as a second function.
+
+Run: python benchmarks/train_throughput.py [--algorithm maddpg|matd3] [--repeats 30]
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import statistics
+import time
+
+import numpy as np
+import torch
+
+from dsmarl.learners import MATD3
+from dsmarl.learners.reference import ReferenceMATD3
+from dsmarl.spec.learner import LearnerSpec
+
+
+def round_flops(
+    batch: int,
+    n: int,
+    obs_dim: int,
+    action_dim: int,
+    hidden: tuple[int, ...],
+    twins: int,
+    delay: int,
+) -> float:
+    """The FLOPs of one update round as described in the module docstring."""
+
+    def forward(sizes: list[int]) -> float:
+        return 2.0 * batch * sum(a * b for a, b in itertools.pairwise(sizes))
+
+    actor = [obs_dim, *hidden, action_dim]
+    critic = [n * (obs_dim + action_dim), *hidden, 1]
+    first_critic = 2.0 * batch * critic[0] * critic[1]
+    first_actor = 2.0 * batch * actor[0] * actor[1]
+    targets = n * forward(actor) + n * twins * forward(critic)
+    critics = n * twins * (3 * forward(critic) - first_critic)
+    # critic input gradient needs every layer's input gradient, the first one included
+    actors = n * (3 * forward(actor) - first_actor) + n * 2 * forward(critic)
+    return targets + critics + actors / delay
+
+
+def _batch(rng: np.random.Generator, size: int, n: int, d: int, a: int) -> dict[str, np.ndarray]:
+    return {
+        "obs": rng.standard_normal((size, n, d), dtype=np.float32),
+        "actions": rng.uniform(-1, 1, (size, n, a)).astype(np.float32),
+        "rewards": rng.standard_normal((size, n), dtype=np.float32),
+        "next_obs": rng.standard_normal((size, n, d), dtype=np.float32),
+        "terminal": rng.random(size) < 0.05,
+    }
+
+
+def _time_rounds(update, batches: list[dict[str, np.ndarray]], warmup: int) -> list[float]:
+    for b in batches[:warmup]:
+        update(b)
+    times = []
+    for b in batches[warmup:]:
+        start = time.perf_counter()
+        update(b)
+        times.append(time.perf_counter() - start)
+    return times
+
+
+def update_round(
+    algorithm: str = "maddpg",
+    batch_size: int = 1024,
+    n_agents: int = 3,
+    obs_dim: int = 15,
+    hidden: tuple[int, ...] = (64, 64),
+    repeats: int = 30,
+    threads: int = 2,
+) -> dict[str, float]:
+    """(a): median seconds per update round, batched vs reference, their ratio, GFLOP/s."""
+    torch.set_num_threads(threads)
+    spec = LearnerSpec(algorithm=algorithm, batch_size=batch_size, hidden_sizes=hidden)
+    learner = MATD3(spec, n_agents, obs_dim, seed=0)
+    reference = ReferenceMATD3(learner)
+    rng = np.random.default_rng(0)
+    warmup = 4
+    # The same batches for both; a round = sample (excluded) + one gradient step.
+    batches = [_batch(rng, batch_size, n_agents, obs_dim, 2) for _ in range(repeats + warmup)]
+    # Interleave the two so that machine noise (other processes on shared cores) hits both alike.
+    t_batched: list[float] = []
+    t_reference: list[float] = []
+    for start in range(0, repeats + warmup, 2):
+        chunk = batches[start : start + 2]
+        t_batched += _time_rounds(learner.update, chunk, 0)
+        t_reference += _time_rounds(reference.update, chunk, 0)
+    t_b = statistics.median(t_batched[warmup:])
+    t_r = statistics.median(t_reference[warmup:])
+    flops = round_flops(
+        batch_size, n_agents, obs_dim, 2, hidden, learner.n_twins, learner.policy_delay
+    )
+    return {
+        "batched_ms": 1e3 * t_b,
+        "reference_ms": 1e3 * t_r,
+        "ratio": t_r / t_b,
+        "mflop_per_round": flops / 1e6,
+        "batched_gflops": flops / t_b / 1e9,
+        "reference_gflops": flops / t_r / 1e9,
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--algorithm", choices=["maddpg", "matd3", "both"], default="both")
+    parser.add_argument("--repeats", type=int, default=30)
+    parser.add_argument("--threads", type=int, default=2)
+    args = parser.parse_args()
+    algorithms = ["maddpg", "matd3"] if args.algorithm == "both" else [args.algorithm]
+    print(
+        f"(a) one update round, batch 1024, 3 agents, obs 15, hidden 64x64, {args.threads} threads"
+    )
+    for algorithm in algorithms:
+        r = update_round(algorithm, repeats=args.repeats, threads=args.threads)
+        print(
+            f"  {algorithm:6s} batched {r['batched_ms']:6.2f} ms"
+            f"  reference {r['reference_ms']:6.2f} ms  ratio {r['ratio']:4.2f}x"
+            f"  {r['mflop_per_round']:.0f} MFLOP/round  GFLOP/s batched {r['batched_gflops']:5.1f}"
+            f"  reference {r['reference_gflops']:5.1f}"
+        )
+
+
+if __name__ == "__main__":
+    main()
