@@ -1,0 +1,132 @@
+"""Eq. (1): hand-computed cases and Hypothesis properties of `update_threshold`."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from dsmarl.shield import update_threshold
+
+PHASE1 = {"lower": 0.03, "upper": 0.06, "delta": 0.05}
+
+
+@pytest.mark.parametrize(
+    ("rate", "expected"),
+    [
+        (0.0, 0.75),  # no unsafety: loosen
+        (0.01, 0.75),
+        (0.03, 0.75),  # rate == lower: Eq. (1) says <=, so it loosens
+        (15 / 500, 0.75),  # the same edge as the controller computes it
+        (0.045, 0.8),  # inside the band: keep
+        (0.06, 0.8),  # rate == upper: not > upper, keep
+        (30 / 500, 0.8),
+        (31 / 500, 0.85),  # just above upper: tighten
+        (1.0, 0.85),
+    ],
+)
+def test_phase1_band(rate: float, expected: float) -> None:
+    assert update_threshold(0.8, rate, **PHASE1) == pytest.approx(expected, abs=1e-12)
+
+
+def test_phase2_band_edges() -> None:
+    band = {"lower": 0.015, "upper": 0.03, "delta": 0.05}
+    assert update_threshold(0.3, 0.015, **band) == pytest.approx(0.25)
+    assert update_threshold(0.3, 0.016, **band) == pytest.approx(0.3)
+    assert update_threshold(0.3, 0.03, **band) == pytest.approx(0.3)
+    assert update_threshold(0.3, 0.031, **band) == pytest.approx(0.35)
+
+
+def test_clamping() -> None:
+    assert update_threshold(0.1, 0.0, **PHASE1, minimum=0.08) == 0.08
+    assert update_threshold(0.1, 0.0, **PHASE1, minimum=0.02) == pytest.approx(0.05)
+    assert update_threshold(0.8, 1.0, **PHASE1, maximum=0.82) == 0.82
+    assert update_threshold(0.8, 1.0, **PHASE1, maximum=2.0) == pytest.approx(0.85)
+    # A threshold already outside the clamp is brought back in, whatever the rate.
+    assert update_threshold(5.0, 0.045, **PHASE1, minimum=0.0, maximum=1.0) == 1.0
+    # Unclamped, thresholds may go negative (the paper sets no minimum).
+    assert update_threshold(0.02, 0.0, **PHASE1) == pytest.approx(-0.03)
+
+
+def test_rejects_bad_input() -> None:
+    with pytest.raises(ValueError):
+        update_threshold(0.5, math.nan, **PHASE1)
+    with pytest.raises(ValueError):
+        update_threshold(0.5, 0.0, lower=0.1, upper=0.05, delta=0.05)
+    with pytest.raises(ValueError):
+        update_threshold(0.5, 0.0, lower=0.0, upper=0.1, delta=-0.05)
+    with pytest.raises(ValueError):
+        update_threshold(0.5, 0.0, **PHASE1, minimum=1.0, maximum=0.0)
+
+
+thresholds = st.floats(-5, 5, allow_nan=False)
+rates = st.floats(0, 1, allow_nan=False)
+deltas = st.floats(0, 1, allow_nan=False)
+
+
+@st.composite
+def bands(draw: st.DrawFn) -> tuple[float, float]:
+    lower = draw(st.floats(0, 1))
+    upper = draw(st.floats(lower, 1))
+    return lower, upper
+
+
+@given(thresholds, rates, bands(), deltas)
+def test_change_is_minus_zero_or_plus_delta(th, rate, band, delta) -> None:
+    new = update_threshold(th, rate, lower=band[0], upper=band[1], delta=delta)
+    assert new in (th - delta, th, th + delta)
+
+
+@given(thresholds, rates, bands(), deltas)
+def test_which_branch(th, rate, band, delta) -> None:
+    lower, upper = band
+    new = update_threshold(th, rate, lower=lower, upper=upper, delta=delta)
+    if rate <= lower:
+        assert new == th - delta
+    elif rate > upper:
+        assert new == th + delta
+    else:
+        assert new == th
+
+
+@given(thresholds, rates, rates, bands(), deltas, st.booleans())
+def test_non_decreasing_in_the_rate(th, r1, r2, band, delta, clamp) -> None:
+    # More unsafety can only tighten the shield: the new threshold never falls as the rate rises.
+    low, high = sorted((r1, r2))
+    extra = {"minimum": -1.0, "maximum": 1.0} if clamp else {}
+    kw = {"lower": band[0], "upper": band[1], "delta": delta, **extra}
+    assert update_threshold(th, low, **kw) <= update_threshold(th, high, **kw)
+
+
+@given(thresholds, rates, bands(), deltas, st.floats(-3, 3), st.floats(0, 3))
+def test_clamp_keeps_in_range(th, rate, band, delta, minimum, width) -> None:
+    maximum = minimum + width
+    new = update_threshold(
+        th, rate, lower=band[0], upper=band[1], delta=delta, minimum=minimum, maximum=maximum
+    )
+    assert minimum <= new <= maximum
+
+
+@given(st.floats(-1, 1), bands(), st.floats(0.001, 0.1), st.integers(1, 50), st.sampled_from("lio"))
+def test_constant_rate_drifts_linearly(th0, band, delta, steps, where) -> None:
+    lower, upper = band
+    if where == "l":
+        rate, slope = lower, -1
+    elif where == "o":
+        if upper >= 1.0:
+            return
+        rate, slope = min(1.0, upper + 1e-3), 1
+        if rate <= upper:
+            return
+    else:
+        if not lower < upper:
+            return
+        rate, slope = (lower + upper) / 2, 0
+        if not lower < rate <= upper:
+            return
+    th = th0
+    for _ in range(steps):
+        th = update_threshold(th, rate, lower=lower, upper=upper, delta=delta)
+    assert th == pytest.approx(th0 + slope * steps * delta, abs=1e-9)
