@@ -1,0 +1,1 @@
+"""Environments. Only the flocking navigation task of the paper so far (`dsmarl.envs.flocking`)."""
