@@ -59,11 +59,15 @@ __all__ = [
 @numba.njit(cache=True, inline="always")
 def displacement_kernel(vx, vy, ax, ay, dt, damping, sensitivity, mass, max_speed):
     """(dx, dy): v' = (1-damping) v + (a sensitivity / mass) dt, |v'| clipped, move = v' dt."""
-    nvx = (1.0 - damping) * vx + (ax * sensitivity / mass) * dt
-    nvy = (1.0 - damping) * vy + (ay * sensitivity / mass) * dt
-    speed = math.sqrt(nvx * nvx + nvy * nvy)
-    if speed > max_speed:
-        scale = max_speed / speed
+    # Same operation order as the environment's step kernel, so that the predicted move is the
+    # move the environment makes, to the last bit.
+    keep = 1.0 - damping
+    gain = sensitivity / mass * dt
+    nvx = keep * vx + ax * gain
+    nvy = keep * vy + ay * gain
+    speed2 = nvx * nvx + nvy * nvy
+    if speed2 > max_speed * max_speed:
+        scale = max_speed / math.sqrt(speed2)
         nvx *= scale
         nvy *= scale
     return nvx * dt, nvy * dt
