@@ -169,7 +169,7 @@ def reset_env(k, pos, vel, centers, radii, target, steps, rng, p):
 
 @njit(cache=True, error_model="numpy")
 def observe_range(k0, k1, pos, vel, centers, radii, target, directions, p, out):
-    """Write the observations of environments [k0, k1) into out (B, n, D), ObservationLayout order."""
+    """Write the observations of environments [k0, k1) into out (B, n, D), in layout order."""
     n = pos.shape[1]
     n_rays = directions.shape[0]
     ray0 = 2 * n

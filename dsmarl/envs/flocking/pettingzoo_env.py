@@ -8,7 +8,7 @@ empty; call `reset` to start the next one.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from gymnasium import spaces
@@ -18,7 +18,7 @@ from dsmarl.envs.flocking.vec_env import VecFlockingEnv
 
 
 class FlockingParallelEnv(ParallelEnv):
-    metadata = {
+    metadata: ClassVar[dict[str, Any]] = {
         "name": "dsmarl_flocking_v0",
         "render_modes": ["rgb_array"],
         "is_parallelizable": True,

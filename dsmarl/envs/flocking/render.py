@@ -16,7 +16,7 @@ _AGENT_COLOURS = ("tab:blue", "tab:orange", "tab:purple", "tab:brown", "tab:pink
 
 
 def render_frame(env: VecFlockingEnv, index: int = 0, *, size_px: int = 480) -> np.ndarray:
-    """An RGB image (H, W, 3) uint8 of environment `index`: arena, target, obstacles, agents, rays."""
+    """RGB image (H, W, 3) uint8 of environment `index`: arena, target, obstacles, agents, rays."""
     import matplotlib
 
     matplotlib.use("Agg", force=False)
@@ -37,13 +37,13 @@ def render_frame(env: VecFlockingEnv, index: int = 0, *, size_px: int = 480) -> 
     ax.add_patch(Rectangle((-h, -h), 2 * h, 2 * h, fill=False, lw=1.5, color="black"))
     target = env.target[index]
     ax.add_patch(Circle(tuple(target), spec.target_radius, color="tab:green", alpha=0.3))
-    for c, r in zip(env.obstacle_centers[index], env.obstacle_radii[index]):
+    for c, r in zip(env.obstacle_centers[index], env.obstacle_radii[index], strict=True):
         ax.add_patch(Circle(tuple(c), r, color="tab:red", alpha=0.8))
     obs = env.observe()[index]
     rays = obs[:, env.layout.rays]
     for i, p in enumerate(env.positions[index]):
         colour = _AGENT_COLOURS[i % len(_AGENT_COLOURS)]
-        for d, u in zip(rays[i], env.layout.ray_directions):
+        for d, u in zip(rays[i], env.layout.ray_directions, strict=True):
             hit = d < spec.ray_range
             end = p + d * u
             ax.plot(
@@ -64,7 +64,7 @@ def _resolve_policy(
         return lambda obs: scripted_policy(obs, env.layout, max_force=env.spec.max_force)
     if policy == "random":
         rng = np.random.default_rng(seed)
-        return lambda obs: random_policy(rng, obs.shape[:-1] + (2,), env.spec.max_force)
+        return lambda obs: random_policy(rng, (*obs.shape[:-1], 2), env.spec.max_force)
     if policy == "backup":
         if backup_policy is None:
             raise ValueError("policy 'backup' needs backup_policy=callable(observations)->actions")

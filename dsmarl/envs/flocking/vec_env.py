@@ -192,14 +192,16 @@ class VecFlockingEnv:
     # ------------------------------------------------------------------------ checkpointing
     def get_state(self) -> dict[str, np.ndarray]:
         """Everything that determines the future, as plain numpy copies (for checkpoints)."""
-        return {key: array.copy() for key, array in zip(_STATE_KEYS, self._state_arrays)}
+        return {
+            key: array.copy() for key, array in zip(_STATE_KEYS, self._state_arrays, strict=True)
+        }
 
     def set_state(self, state: dict[str, np.ndarray]) -> None:
         """Restore a `get_state()` dict exactly (same spec and num_envs)."""
         missing = set(_STATE_KEYS) - set(state)
         if missing:
             raise KeyError(f"state lacks {sorted(missing)}")
-        for key, array in zip(_STATE_KEYS, self._state_arrays):
+        for key, array in zip(_STATE_KEYS, self._state_arrays, strict=True):
             value = np.asarray(state[key])
             if value.shape != array.shape:
                 raise ValueError(f"state[{key!r}] has shape {value.shape}, expected {array.shape}")

@@ -1,0 +1,39 @@
+"""Frames and GIFs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from dsmarl.envs.flocking import VecFlockingEnv, render_frame, render_gif
+
+
+def test_frame_is_rgb():
+    env = VecFlockingEnv(2, seed=0)
+    frame = render_frame(env, 1, size_px=120)
+    assert frame.shape == (120, 120, 3) and frame.dtype == np.uint8
+    assert len(np.unique(frame.reshape(-1, 3), axis=0)) > 3  # something was drawn
+
+
+def test_gif_with_callable_backup(tmp_path):
+    calls = []
+
+    def backup(obs):
+        calls.append(obs.shape)
+        return np.zeros((*obs.shape[:-1], 2))
+
+    path = render_gif(tmp_path / "b.gif", "backup", episodes=1, seed=0,
+                      env_options={"max_steps": 4}, backup_policy=backup, size_px=80)  # fmt: skip
+    assert calls[0] == (1, 3, 15)
+    assert Image.open(path).n_frames == 5
+
+
+def test_gif_random(tmp_path):
+    path = render_gif(tmp_path / "r.gif", "random", env_options={"max_steps": 3}, size_px=64)
+    assert path.exists()
+
+
+def test_backup_without_callable_is_an_error(tmp_path):
+    with pytest.raises(ValueError, match="backup_policy"):
+        render_gif(tmp_path / "x.gif", "backup")
