@@ -43,18 +43,21 @@ __all__ = ["MIN_DISTANCE", "repulsive_action", "repulsive_action_kernel", "repul
 MIN_DISTANCE = 1e-6
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def repulsive_action_kernel(
     ray_distances, ray_directions, relative, offset, count, d_col, d_cross, gain, low, high
 ):
     """(ax, ay) for one agent; `relative` holds `count` (x, y) pairs flat from `offset`."""
     fx = 0.0
     fy = 0.0
+    inv_col = 1.0 / d_col
+    inv_cross = 1.0 / d_cross
     for k in range(ray_distances.shape[0]):
         d = ray_distances[k]
         if d < d_col:
-            d = max(d, MIN_DISTANCE)
-            weight = (1.0 / d - 1.0 / d_col) / (d * d)
+            # One division per trigger: (1/d - 1/d_col) / d^2 = (1/d - 1/d_col) (1/d)^2.
+            inv = 1.0 / max(d, MIN_DISTANCE)
+            weight = (inv - inv_col) * inv * inv
             fx -= weight * ray_directions[k, 0]
             fy -= weight * ray_directions[k, 1]
     for j in range(count):
@@ -62,10 +65,11 @@ def repulsive_action_kernel(
         ry = relative[offset + 2 * j + 1]
         distance = math.sqrt(rx * rx + ry * ry)
         if distance < d_cross and distance > 0.0:
-            d = max(distance, MIN_DISTANCE)
-            weight = (1.0 / d - 1.0 / d_cross) / (d * d)
-            fx -= weight * rx / distance
-            fy -= weight * ry / distance
+            unit = 1.0 / distance  # -u_j = -(rx, ry) * unit
+            inv = unit if distance >= MIN_DISTANCE else 1.0 / MIN_DISTANCE
+            weight = (inv - inv_cross) * inv * inv
+            fx -= weight * rx * unit
+            fy -= weight * ry * unit
     ax = min(max(gain * fx, low), high)
     ay = min(max(gain * fy, low), high)
     return ax, ay
@@ -107,7 +111,7 @@ def repulsive_action(
     return np.array([ax, ay])
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _repulsive_batch(
     obs, ray_start, directions, others_start, n_others, d_col, d_cross, gain, low, high
 ):

@@ -18,7 +18,10 @@ from typing import Any
 
 import numpy as np
 
+from dsmarl.shield import fused
+from dsmarl.shield.backup import repulsive_field
 from dsmarl.shield.context import ShieldContext
+from dsmarl.shield.metrics import agent_clearance_metric, obstacle_clearance_metric
 from dsmarl.spec.registry import backup_policies, metrics
 
 MODES = ("terminate", "intervene", "none")
@@ -36,7 +39,6 @@ class ShieldDecision:
     terminate: np.ndarray  # (B,) bool: terminate mode and some agent unsafe
     overridden: np.ndarray  # (B, n) bool: intervene mode and the agent unsafe in some category
     values: np.ndarray | None  # (B, n, C) the metrics I_m (None in mode none)
-    backup_actions: np.ndarray | None  # (B, n, 2) when the backup was evaluated, else None
 
 
 class DynamicShield:
@@ -59,6 +61,31 @@ class DynamicShield:
         self.backup_function = backup
         self.backup_spec = backup_spec
         self.context = context
+        self._fused_args = self._fused_arguments()
+
+    def _fused_arguments(self) -> tuple | None:
+        """The one-pass kernel's fixed arguments, or None if some part is user code."""
+        kinds = {
+            obstacle_clearance_metric: fused.KIND_OBSTACLE,
+            agent_clearance_metric: fused.KIND_AGENT,
+        }
+        if self.backup_function is not repulsive_field or any(
+            f not in kinds for f in self.metric_functions
+        ):
+            return None
+        c, layout = self.context, self.context.layout
+        return (
+            np.array([kinds[f] for f in self.metric_functions], dtype=np.int64),
+            layout.rays.start,
+            np.array(layout.ray_directions, dtype=np.float64),  # writable: one numba type
+            layout.others.start,
+            layout.n_agents - 1,
+            layout.velocity.start,
+            float(c.dt), float(c.damping), float(c.sensitivity), float(c.mass),
+            float(c.max_speed), float(c.action_low), float(c.action_high),
+            float(self.backup_spec.d_col), float(self.backup_spec.d_cross),
+            float(self.backup_spec.gain),
+        )  # fmt: skip
 
     @classmethod
     def from_spec(cls, shield_spec: Any, env_spec: Any) -> DynamicShield:
@@ -90,38 +117,66 @@ class DynamicShield:
         self, observations: np.ndarray, actions: np.ndarray, thresholds: np.ndarray, mode: str
     ) -> ShieldDecision:
         """Judge the proposals `actions` (B, n, 2) at `thresholds` (C,) in `mode`."""
-        obs = np.ascontiguousarray(observations, dtype=np.float64)
-        act = np.ascontiguousarray(actions, dtype=np.float64)
-        batch, agents = act.shape[0], act.shape[1]
         count = len(self.names)
         if mode == "none":
-            no = np.zeros((batch, agents), dtype=bool)
+            act = np.asarray(actions)
+            batch, agents = act.shape[0], act.shape[1]
             return ShieldDecision(
                 act, np.zeros((batch, agents, count), dtype=bool), np.zeros(batch, dtype=bool),
-                no, None, None,
+                np.zeros((batch, agents), dtype=bool), None,
             )  # fmt: skip
         if mode not in MODES:
             raise ValueError(f"unknown shield mode {mode!r}; expected one of {', '.join(MODES)}")
-        th = np.asarray(thresholds, dtype=np.float64).reshape(-1)
+        th = np.ascontiguousarray(thresholds, dtype=np.float64).reshape(-1)
         if th.shape[0] != count:
             raise ValueError(
                 f"{count} thresholds expected ({', '.join(self.names)}), got {th.shape[0]}"
             )
+        obs = np.ascontiguousarray(observations, dtype=np.float64)
+        act = np.ascontiguousarray(actions, dtype=np.float64)
+        if obs.ndim != 3 or act.shape != (*obs.shape[:2], 2):
+            raise ValueError(
+                "observations (B, n, D) and actions (B, n, 2) expected, "
+                f"got {obs.shape}, {act.shape}"
+            )
+        if self._fused_args is not None:
+            return self._apply_fused(obs, act, th, mode)
+        return self._apply_general(obs, act, th, mode)
+
+    def _apply_fused(
+        self, obs: np.ndarray, act: np.ndarray, th: np.ndarray, mode: str
+    ) -> ShieldDecision:
+        batch, agents = act.shape[0], act.shape[1]
+        count = th.shape[0]
+        values = np.empty((batch, agents, count))
+        unsafe = np.empty((batch, agents, count), dtype=bool)
+        overridden = np.empty((batch, agents), dtype=bool)
+        terminate = np.empty(batch, dtype=bool)
+        applied = np.empty((batch, agents, 2))
+        kinds, *fixed = self._fused_args  # type: ignore[misc]
+        code = fused.MODE_TERMINATE if mode == "terminate" else fused.MODE_INTERVENE
+        fused.builtin_shield(
+            obs, act, kinds, th, code, *fixed, values, unsafe, overridden, terminate, applied
+        )
+        if mode == "terminate":
+            applied = act  # the proposals, unchanged (not to be applied where terminated)
+        return ShieldDecision(applied, unsafe, terminate, overridden, values)
+
+    def _apply_general(
+        self, obs: np.ndarray, act: np.ndarray, th: np.ndarray, mode: str
+    ) -> ShieldDecision:
+        """Any registered metrics and backup: one vectorized call each."""
+        batch, agents = act.shape[0], act.shape[1]
         values = self.evaluate(obs, act)
         unsafe = values <= th  # the paper's "I_m <= th_m is unsafe by threshold"
         agent_unsafe = unsafe.any(axis=2)
         if mode == "terminate":
             return ShieldDecision(
                 act, unsafe, agent_unsafe.any(axis=1), np.zeros((batch, agents), dtype=bool),
-                values, None,
+                values,
             )  # fmt: skip
-        # intervene: the backup is evaluated only when some agent needs it.
-        if not agent_unsafe.any():
-            return ShieldDecision(
-                act, unsafe, np.zeros(batch, dtype=bool), agent_unsafe, values, None
-            )
-        backup = self.backup(obs)
-        applied = np.where(agent_unsafe[:, :, None], backup, act)
-        return ShieldDecision(
-            applied, unsafe, np.zeros(batch, dtype=bool), agent_unsafe, values, backup
-        )
+        no_termination = np.zeros(batch, dtype=bool)
+        if not agent_unsafe.any():  # the backup is evaluated only when some agent needs it
+            return ShieldDecision(act, unsafe, no_termination, agent_unsafe, values)
+        applied = np.where(agent_unsafe[:, :, None], self.backup(obs), act)
+        return ShieldDecision(applied, unsafe, no_termination, agent_unsafe, values)

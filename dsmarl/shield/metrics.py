@@ -56,7 +56,7 @@ __all__ = [
 # ---------------------------------------------------------------- scalar kernels (numba)
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def displacement_kernel(vx, vy, ax, ay, dt, damping, sensitivity, mass, max_speed):
     """(dx, dy): v' = (1-damping) v + (a sensitivity / mass) dt, |v'| clipped, move = v' dt."""
     # Same operation order as the environment's step kernel, so that the predicted move is the
@@ -73,7 +73,7 @@ def displacement_kernel(vx, vy, ax, ay, dt, damping, sensitivity, mass, max_spee
     return nvx * dt, nvy * dt
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def obstacle_clearance_kernel(ray_distances, ray_directions, mx, my):
     """I_col for one agent: ray_distances (K,), ray_directions (K, 2), move (mx, my)."""
     best = np.inf
@@ -84,7 +84,7 @@ def obstacle_clearance_kernel(ray_distances, ray_directions, mx, my):
     return best
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def agent_clearance_kernel(relative, offset, count, mx, my):
     """I_cross for one agent from `count` relative positions stored flat in `relative`
     ([x0, y0, x1, y1, ...] starting at `offset`): the observation's layout, without a copy."""
@@ -151,12 +151,12 @@ def agent_clearance(relative_positions: np.ndarray, move: np.ndarray) -> float:
 # ---------------------------------------------------------------- vectorized kernels
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def _clip(value, low, high):
     return min(max(value, low), high)
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def _batch_move(obs, actions, b, i, vel, dt, damping, sensitivity, mass, max_speed, low, high):
     ax = _clip(actions[b, i, 0], low, high)
     ay = _clip(actions[b, i, 1], low, high)
@@ -165,7 +165,7 @@ def _batch_move(obs, actions, b, i, vel, dt, damping, sensitivity, mass, max_spe
     )
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _obstacle_clearance_batch(
     obs, actions, ray_start, directions, vel, dt, damping, sensitivity, mass, max_speed, low, high
 ):
@@ -183,7 +183,7 @@ def _obstacle_clearance_batch(
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _agent_clearance_batch(
     obs, actions, others_start, n_others, vel, dt, damping, sensitivity, mass, max_speed, low, high
 ):

@@ -118,7 +118,7 @@ def test_intervene_with_nothing_unsafe_skips_the_backup() -> None:
     rng = np.random.default_rng(3)
     obs, actions = observations(rng, 8), rng.uniform(-1, 1, (8, 3, 2))
     decision = SHIELD.apply(obs, actions, np.array([-10.0, -10.0]), "intervene")
-    assert not decision.overridden.any() and decision.backup_actions is None
+    assert not decision.overridden.any()
     np.testing.assert_array_equal(decision.actions, actions)
 
 
@@ -182,3 +182,28 @@ def test_sailr_rule() -> None:
     np.testing.assert_array_equal(
         sailr_actions(proposed, backup, np.array([[True, False]])), [[[1, 1], [0, 0]]]
     )
+
+
+@settings(max_examples=10, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.sampled_from(["terminate", "intervene"]))
+def test_fused_path_equals_general_path(seed, mode) -> None:
+    # Wrapping the built-ins hides them from the one-pass kernel: the general path runs.
+    from dsmarl.shield.backup import repulsive_field
+    from dsmarl.shield.metrics import agent_clearance_metric, obstacle_clearance_metric
+
+    general = DynamicShield(
+        [("cross", lambda o, a, c: agent_clearance_metric(o, a, c)),
+         ("col", lambda o, a, c: obstacle_clearance_metric(o, a, c))],
+        lambda o, c, s: repulsive_field(o, c, s), BackupSpec(), SHIELD.context,
+    )  # fmt: skip
+    one_pass = DynamicShield(
+        [("cross", agent_clearance_metric), ("col", obstacle_clearance_metric)],
+        repulsive_field, BackupSpec(), SHIELD.context,
+    )  # fmt: skip
+    assert general._fused_args is None and one_pass._fused_args is not None
+    rng = np.random.default_rng(seed)
+    obs, actions = observations(rng, 16), rng.uniform(-1.3, 1.3, (16, 3, 2))
+    th = rng.uniform(0, 1, 2)
+    a, b = general.apply(obs, actions, th, mode), one_pass.apply(obs, actions, th, mode)
+    for field in ("actions", "unsafe", "terminate", "overridden", "values"):
+        np.testing.assert_array_equal(getattr(a, field), getattr(b, field), err_msg=field)
