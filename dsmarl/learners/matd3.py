@@ -111,8 +111,12 @@ class MATD3:
         self.critic.to(self.device)
         self.actor_target = copy.deepcopy(self.actor).requires_grad_(False)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
-        self.actor_optimizer = torch.optim.Adam(self.actor.parameters(), lr=spec.actor_lr)
-        self.critic_optimizer = torch.optim.Adam(self.critic.parameters(), lr=spec.critic_lr)
+        self.actor_optimizer = torch.optim.Adam(
+            self.actor.parameters(), lr=spec.actor_lr, fused=True
+        )
+        self.critic_optimizer = torch.optim.Adam(
+            self.critic.parameters(), lr=spec.critic_lr, fused=True
+        )
         self.cost_critic = (
             CostCritic(
                 n_agents,
@@ -216,12 +220,13 @@ class MATD3:
 
         # critics: L_Q = sum_ik mean (Q_ik(o, a) - y_i)^2
         y = self.critic_targets(b)
-        q = self.critic(torch.cat([joint_obs, b["actions"].reshape(size, -1)], dim=1))
+        x = torch.cat([joint_obs, b["actions"].reshape(size, -1)], dim=1)  # joint (o, a)
+        q = self.critic(x)
         critic_loss = (q.view(self.n_twins, n, size) - y).pow(2).mean(dim=2).sum()
         losses["critic_loss"] = self._check("critic_loss", critic_loss) / (n * self.n_twins)
         self.critic_optimizer.zero_grad(set_to_none=True)
         critic_loss.backward()
-        self._clip(self.critic)
+        self._clip("critic", self.critic)
         self.critic_optimizer.step()
         self.critic_steps += 1
 
@@ -238,21 +243,26 @@ class MATD3:
             losses["cost_loss"] = self._check("cost_loss", cost_loss) / n
 
         if self.critic_steps % self.policy_delay == 0:
-            losses["actor_loss"] = self._actor_step(b, joint_obs) / n
+            losses["actor_loss"] = self._actor_step(b, x) / n
             self.actor_target.soft_update_from(self.actor, self.spec.tau)
             self.critic_target.soft_update_from(self.critic, self.spec.tau)
         self._check_parameters()
         return losses
 
-    def _actor_step(self, b: Mapping[str, torch.Tensor], joint_obs: torch.Tensor) -> float:
+    def _actor_step(self, b: Mapping[str, torch.Tensor], x: torch.Tensor) -> float:
         """L_mu = sum_i mean -Q_i1(o, a_1..mu_i(o_i)..a_n); gradients to the actors only."""
-        size, n = joint_obs.shape[0], self.n_agents
+        n, a = self.n_agents, self.action_dim
         mu = self._policy(self.actor, b["obs"].transpose(0, 1))  # (n, B, A)
-        # critic i's joint action: the batch's actions with slot i replaced by mu_i(o_i)
-        own = self._own_slot
-        joint_actions = b["actions"].unsqueeze(0) * (1 - own) + mu.unsqueeze(2) * own
-        x = torch.cat([joint_obs.expand(n, size, -1), joint_actions.reshape(n, size, -1)], dim=2)
-        q = self.critic(x, groups=slice(0, n)).squeeze(-1)  # first twin of each agent, (n, B)
+        # Critic i's first layer is affine in its input, so on (o, a_1..mu_i..a_n) it is its value
+        # on the batch's joint input x = (o, a) plus (mu_i - a_i) times the rows of agent i's own
+        # action slot. The first part is constant for the actors' gradient (one shared matmul).
+        first = self.critic.first_layer(x, groups=slice(0, n))  # (n, h_1, B), first twins
+        w_act = self.critic.weights[0][:n, n * self.obs_dim :].view(n, n, a, -1)
+        agents = torch.arange(n, device=self.device)
+        w_own = w_act[agents, agents]  # (n, A, h_1): critic i's rows for agent i's action
+        own = b["actions"].transpose(0, 1)  # (n, B, A)
+        pre = torch.baddbmm(first, w_own.transpose(1, 2), (mu - own).transpose(1, 2))
+        q = self.critic.rest(pre, groups=slice(0, n)).squeeze(-1)  # (n, B)
         actor_loss = -q.mean(dim=1).sum()
         loss = self._check("actor_loss", actor_loss)
         params = list(self.actor.parameters())
@@ -260,14 +270,20 @@ class MATD3:
         grads = torch.autograd.grad(actor_loss, params)
         for p, g in zip(params, grads, strict=True):
             p.grad = g
-        self._clip(self.actor)
+        self._clip("actor", self.actor)
         self.actor_optimizer.step()
         self.actor_steps += 1
         return loss
 
-    def _clip(self, net: StackedMLP) -> None:
+    def _clip(self, name: str, net: StackedMLP) -> None:
+        """Per-network gradient-norm clip; a non-finite gradient stops before the optimizer step."""
         if self.spec.grad_clip is not None:
-            clip_group_grad_norms_(list(net.parameters()), net.groups, self.spec.grad_clip)
+            norms = clip_group_grad_norms_(list(net.parameters()), net.groups, self.spec.grad_clip)
+            if not bool(torch.isfinite(norms).all()):
+                raise NonFiniteError(
+                    f"{name} gradient norm is non-finite at critic step {self.critic_steps + 1}: "
+                    f"{norms.tolist()}"
+                )
 
     def _check(self, name: str, loss: torch.Tensor) -> float:
         value = float(loss.detach())
@@ -280,8 +296,9 @@ class MATD3:
 
     def _check_parameters(self) -> None:
         nets = [self.actor, self.critic] + ([self.cost_critic.net] if self.cost_critic else [])
-        sums = torch.stack([p.sum() for net in nets for p in net.parameters()])
-        if not bool(torch.isfinite(sums).all()):
+        # one fused norm kernel over all parameters: cheap enough to run after every step
+        norms = torch._foreach_norm([p.detach() for net in nets for p in net.parameters()])
+        if not bool(torch.isfinite(torch.stack(norms)).all()):
             raise NonFiniteError(
                 f"a network parameter became non-finite at step {self.critic_steps}"
             )

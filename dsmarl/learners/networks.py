@@ -46,21 +46,35 @@ class StackedMLP(nn.Module):
 
         `groups` evaluates only a slice of the stack (e.g. the first twin of each agent's critics).
         """
+        return self.rest(self.first_layer(x, groups), groups)
+
+    # Inside the network activations are feature-major, (G, features, B): every product then has
+    # the batch as its long last dimension, which CPU BLAS runs several times faster than a
+    # (B, 64) @ (64, 1) product (the critic's last layer) and faster than (B, 64) @ (64, 64) too.
+    def first_layer(self, x: torch.Tensor, groups: slice | None = None) -> torch.Tensor:
+        """The first affine layer (W_1^T x + b_1, before its ReLU), feature-major (G, h_1, B)."""
         sl = groups if groups is not None else slice(None)
-        last = len(self.weights) - 1
-        for k, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
+        w, b = self.weights[0][sl], self.biases[0][sl]
+        if x.dim() == 3:
+            return torch.baddbmm(b.transpose(1, 2), w.transpose(1, 2), x.transpose(1, 2))
+        # Shared input: one (G*h_1, in) @ (in, B) matmul for all groups instead of G copies.
+        g, fan_in, fan_out = w.shape
+        h = torch.addmm(b.reshape(g * fan_out, 1), w.transpose(1, 2).reshape(-1, fan_in), x.T)
+        return h.view(g, fan_out, -1)
+
+    def rest(self, pre: torch.Tensor, groups: slice | None = None) -> torch.Tensor:
+        """ReLU and the remaining layers on a feature-major first_layer output -> (G, B, out)."""
+        sl = groups if groups is not None else slice(None)
+        x = pre
+        for w, b in zip(self.weights[1:], self.biases[1:], strict=True):
             w, b = w[sl], b[sl]
-            if x.dim() == 2:
-                # Shared input: one (B, in) @ (in, G*out) matmul against all groups side by side
-                # is cheaper than broadcasting the input G times into a bmm.
-                g, fan_in, fan_out = w.shape
-                h = torch.addmm(b.reshape(1, g * fan_out), x, w.transpose(0, 1).reshape(fan_in, -1))
-                x = h.view(-1, g, fan_out).transpose(0, 1)
+            if w.shape[2] == 1:
+                # A single output (a critic's Q): a weighted sum over features. As a product its
+                # backward would be a rank-1 bmm (inner dimension 1), slow on CPU.
+                x = (w * torch.relu(x)).sum(dim=1, keepdim=True) + b
             else:
-                x = torch.baddbmm(b, x, w)
-            if k < last:
-                x = torch.relu(x)
-        return x
+                x = torch.baddbmm(b.transpose(1, 2), w.transpose(1, 2), torch.relu(x))
+        return x.transpose(1, 2)
 
     @torch.no_grad()
     def soft_update_from(self, source: StackedMLP, tau: float) -> None:
@@ -72,10 +86,15 @@ class StackedMLP(nn.Module):
 def group_grad_norms(params: Sequence[torch.Tensor], groups: int) -> torch.Tensor:
     """Per-group gradient 2-norms (G,) over stacked parameters whose first dimension is the group.
 
-    Equals `torch.nn.utils.clip_grad_norm_`'s total norm of each group's own network.
+    Equals `torch.nn.utils.clip_grad_norm_`'s total norm of each group's own network: the norm of
+    the per-tensor norms.
     """
-    squares = [p.grad.reshape(groups, -1).pow(2).sum(dim=1) for p in params if p.grad is not None]
-    return torch.stack(squares).sum(dim=0).sqrt()
+    norms = [
+        torch.linalg.vector_norm(p.grad.reshape(groups, -1), dim=1)
+        for p in params
+        if p.grad is not None
+    ]
+    return torch.linalg.vector_norm(torch.stack(norms), dim=0)
 
 
 @torch.no_grad()
@@ -88,8 +107,7 @@ def clip_group_grad_norms_(
     """
     norms = group_grad_norms(params, groups)
     # Same coefficient as clip_grad_norm_: max_norm / (norm + 1e-6), never above 1.
-    coef = (max_norm / (norms + 1e-6)).clamp(max=1.0)
-    for p in params:
-        if p.grad is not None:
-            p.grad.mul_(coef.view(groups, *([1] * (p.dim() - 1))))
+    coef = (max_norm / (norms + 1e-6)).clamp_(max=1.0)
+    grads = [p.grad for p in params if p.grad is not None]
+    torch._foreach_mul_(grads, [coef.view(groups, *([1] * (g.dim() - 1))) for g in grads])
     return norms
