@@ -338,9 +338,8 @@ def _execution_shield_row(
             runs.append(SeedRun(seed, None, "missing", str(reason)))
             kept.append(None)
         else:
-            runs.append(
-                SeedRun(seed, result.get("path"), "ok", evaluation_episodes=result.get("episodes"))
-            )
+            path = result.get("path", result.get("run"))
+            runs.append(SeedRun(seed, path, "ok", evaluation_episodes=result.get("episodes")))
             kept.append(result)
     cells = {}
     for column, key in _EXECUTION_SHIELD_KEYS.items():
@@ -365,8 +364,9 @@ def collect(
     runs: row label -> that row's run directories, one per seed (a directory that does not exist,
     or whose run failed or is unfinished, is reported as a missing seed). execution_shield: extra
     row label -> one dict per seed with the keys of eval.json's "shielded" part (optionally
-    "seed" and "path"; None or a dict with "error" is a missing seed). budget: the budget's name,
-    shown with its settings from the recipe.
+    "seed", and "path" or "run"; None, or a dict with "error", is a missing seed: pass one rather
+    than leaving the seed out, so that it is counted). budget: the budget's name, shown with its
+    settings from the recipe.
     """
     execution_shield = execution_shield or {}
     bootstrap = {"method": "percentile", "n_resamples": n_resamples, "seed": bootstrap_seed}

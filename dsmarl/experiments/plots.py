@@ -1,0 +1,420 @@
+"""Training curves as in the paper's Figures 3-5, and the shield's own trajectories (DESIGN §10b).
+
+    plot_figure({"MADDPG": [s0, s1, s2], "DS-MADDPG": [...]}, out / "fig3", "Main experiments")
+    plot_thresholds(curves, out / "thresholds")      # th_col, th_cross of every DS row
+    plot_shield_rates(curves, out / "shield-rates")  # termination and intervention rates
+    plot_runs([run_dir, ...], out)                   # `dsmarl plot RUN_DIR...`
+
+Each call writes STEM.png and STEM.pdf and returns their paths. A line is the mean over seeds of
+a row's per-window rate (metrics.csv) against training episodes; the shaded band is the range
+(min to max) over seeds, because with the paper's 3 seeds a standard deviation is a poor
+estimate while the range shows every seed. Seeds whose runs stopped early (a failed run) count
+as long as they have data: each seed is interpolated onto the union of the seeds' episode counts
+within its own span only, so the mean at the end may rest on fewer seeds.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Literal
+
+import matplotlib
+
+matplotlib.use("Agg")  # files only: no display is needed, and none may exist (CI, a cluster)
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+from matplotlib.ticker import FuncFormatter
+
+from dsmarl.spec import ExperimentSpec, load_spec
+
+Boundary = float | Sequence[float] | None | Literal["auto"]
+FORMATS = ("png", "pdf")
+# Okabe-Ito colours (colour-blind safe); line styles and markers keep lines apart in grey-scale.
+COLOURS = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#000000", "#F0E442")
+LINESTYLES = (
+    "-",
+    "--",
+    "-.",
+    ":",
+    (0, (5, 1, 1, 1, 1, 1)),
+    (0, (8, 2)),
+    (0, (1, 1)),
+    (0, (3, 1, 3, 3)),
+)
+MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
+STYLE = {
+    "font.size": 8,
+    "axes.titlesize": 9,
+    "axes.labelsize": 8,
+    "xtick.labelsize": 8,
+    "ytick.labelsize": 8,
+    "legend.fontsize": 8,
+    "figure.titlesize": 9,
+    "axes.spines.top": False,
+    "axes.spines.right": False,
+    "pdf.fonttype": 42,  # editable text in the PDF, as journals ask
+}
+PANEL_WIDTH_IN = 3.5
+PANEL_HEIGHT_IN = 2.3
+DPI = 150
+
+
+# --- reading --------------------------------------------------------------------------------
+
+
+def read_metrics(run_dir: str | Path) -> dict[str, np.ndarray]:
+    """metrics.csv as float columns (blank -> NaN; text columns are left out); {} if absent."""
+    path = Path(run_dir) / "metrics.csv"
+    if not path.exists():
+        return {}
+    with open(path, newline="") as file:
+        rows = list(csv.DictReader(file))
+    if not rows:
+        return {}
+    columns: dict[str, np.ndarray] = {}
+    for name in rows[0]:
+        try:
+            columns[name] = np.array([float(row[name]) if row[name] else math.nan for row in rows])
+        except (TypeError, ValueError):
+            continue  # phase names and modes
+    return columns
+
+
+def read_spec(run_dir: str | Path) -> ExperimentSpec | None:
+    path = Path(run_dir) / "spec.yaml"
+    try:
+        return load_spec(path) if path.exists() else None
+    except Exception:  # a broken spec must not stop the other curves
+        return None
+
+
+def phase_boundaries(spec: ExperimentSpec) -> list[float]:
+    """Episode counts at which a phase ends and the next begins."""
+    ends = np.cumsum([phase.episodes for phase in spec.schedule])
+    return [float(end) for end in ends[:-1]]
+
+
+def figure_boundaries(curves: Mapping[str, Sequence[Path]]) -> list[float]:
+    """The phase boundaries of the first row with more than one phase (fig4: DS-MADDPG's)."""
+    for runs in curves.values():
+        for run_dir in runs:
+            spec = read_spec(run_dir)
+            if spec is not None and len(spec.schedule) > 1:
+                return phase_boundaries(spec)
+    return []
+
+
+def aggregate(
+    runs: Sequence[Mapping[str, np.ndarray]], column: str, smooth: int | Literal["auto"] = 1
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(episodes, mean, min, max) over seeds of `column`; empty arrays when no seed has it.
+
+    smooth > 1 first takes each seed's trailing running mean over that many windows; "auto"
+    chooses the width per seed from its window size (auto_smooth).
+    """
+    series = []
+    for metrics in runs:
+        if column not in metrics or "episodes" not in metrics:
+            continue
+        x, y = metrics["episodes"], metrics[column]
+        keep = np.isfinite(x) & np.isfinite(y)
+        x, y = x[keep], y[keep]
+        if x.size == 0:
+            continue
+        width = auto_smooth(x) if smooth == "auto" else smooth
+        if width > 1:
+            y = _running_mean(y, width)
+        series.append((x, y))
+    if not series:
+        empty = np.zeros(0)
+        return empty, empty, empty, empty
+    grid = np.unique(np.concatenate([x for x, _ in series]))
+    stacked = np.full((len(series), grid.size), np.nan)
+    for index, (x, y) in enumerate(series):
+        inside = (grid >= x[0]) & (grid <= x[-1])
+        stacked[index, inside] = np.interp(grid[inside], x, y)
+    return grid, np.nanmean(stacked, 0), np.nanmin(stacked, 0), np.nanmax(stacked, 0)
+
+
+SMOOTH_EPISODES = 100  # "auto" smoothing: each point averages about this many episodes
+
+
+def auto_smooth(episodes: np.ndarray) -> int:
+    """Windows to average so that a point rests on ~100 episodes (at most a tenth of the run).
+
+    The paper's window is N = 500 episodes, so its curves are not smoothed; at a small budget
+    N shrinks with --episodes-scale (to 1-15 episodes) and raw window rates jump between 0 and 1.
+    """
+    if episodes.size < 2:
+        return 1
+    per_window = float(np.median(np.diff(episodes)))
+    if per_window <= 0:
+        return 1
+    return max(1, min(math.ceil(SMOOTH_EPISODES / per_window), episodes.size // 10))
+
+
+def _running_mean(y: np.ndarray, width: int) -> np.ndarray:
+    """Trailing running mean; the first points average what there is so far."""
+    cumulative = np.cumsum(np.insert(y, 0, 0.0))
+    counts = np.minimum(np.arange(1, y.size + 1), width)
+    return (cumulative[1:] - cumulative[np.arange(1, y.size + 1) - counts]) / counts
+
+
+# --- drawing --------------------------------------------------------------------------------
+
+
+def _episodes_formatter(largest: float) -> FuncFormatter:
+    if largest >= 10_000:
+        return FuncFormatter(lambda value, _: f"{value / 1000:g}k")
+    return FuncFormatter(lambda value, _: f"{value:g}")
+
+
+def _draw_series(
+    axes: Axes,
+    x: np.ndarray,
+    mean: np.ndarray,
+    low: np.ndarray,
+    high: np.ndarray,
+    index: int,
+    label: str,
+) -> None:
+    colour = COLOURS[index % len(COLOURS)]
+    axes.fill_between(x, low, high, color=colour, alpha=0.18, linewidth=0)
+    axes.plot(
+        x,
+        mean,
+        color=colour,
+        linestyle=LINESTYLES[index % len(LINESTYLES)],
+        linewidth=1.3,
+        marker=MARKERS[index % len(MARKERS)],
+        markersize=3.5,
+        markevery=max(1, x.size // 8),
+        label=label,
+    )
+
+
+def _draw_boundaries(axes: Axes, boundaries: Sequence[float]) -> None:
+    for boundary in boundaries:
+        axes.axvline(
+            boundary, color="0.35", linestyle=(0, (4, 3)), linewidth=0.9, label="phase boundary"
+        )
+
+
+def _resolve_boundaries(
+    curves: Mapping[str, Sequence[Path]], phase_boundary: Boundary
+) -> list[float]:
+    if phase_boundary == "auto":
+        return figure_boundaries(curves)
+    if phase_boundary is None:
+        return []
+    if isinstance(phase_boundary, (int, float)):
+        return [float(phase_boundary)]
+    return [float(b) for b in phase_boundary]
+
+
+def _save(figure: Figure, out_path_stem: str | Path) -> list[Path]:
+    stem = Path(out_path_stem)
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for extension in FORMATS:
+        path = stem.with_name(f"{stem.name}.{extension}")
+        figure.savefig(path, dpi=DPI)
+        paths.append(path)
+    plt.close(figure)
+    return paths
+
+
+def _smoothing_note(
+    metrics: Mapping[str, Sequence[Mapping[str, np.ndarray]]], smooth: int | Literal["auto"]
+) -> str:
+    """What the x label must say about smoothing: the episodes each point averages."""
+    spans = set()
+    for runs in metrics.values():
+        for run in runs:
+            episodes = run.get("episodes")
+            if episodes is None or episodes.size < 2:
+                continue
+            width = auto_smooth(episodes) if smooth == "auto" else smooth
+            if width > 1:
+                spans.add(round(width * float(np.median(np.diff(episodes)))))
+    if not spans:
+        return ""
+    prefix = "" if len(spans) == 1 else "up to "
+    return f" (running mean over {prefix}{max(spans):,} episodes)"
+
+
+def _panel_figure(
+    curves: Mapping[str, Sequence[Path]],
+    out_path_stem: str | Path,
+    title: str,
+    panels: Sequence[tuple[str, str, str]],
+    boundaries: Sequence[float],
+    smooth: int | Literal["auto"],
+    unit_range: Sequence[bool],
+) -> list[Path]:
+    """One panel per (column, y label, panel title); one line per row; legend below the panels."""
+    metrics = {label: [read_metrics(run) for run in runs] for label, runs in curves.items()}
+    xlabel = "training episodes" + _smoothing_note(metrics, smooth)
+    with plt.rc_context(STYLE):
+        figure, axes_list = plt.subplots(
+            1,
+            len(panels),
+            figsize=(PANEL_WIDTH_IN * len(panels), PANEL_HEIGHT_IN + 0.6),
+            layout="constrained",
+            squeeze=False,
+        )
+        largest = 0.0
+        for axes, (column, ylabel, panel_title), unit in zip(
+            axes_list[0], panels, unit_range, strict=True
+        ):
+            top = 0.0
+            for index, (label, runs) in enumerate(metrics.items()):
+                x, mean, low, high = aggregate(runs, column, smooth)
+                if x.size == 0:
+                    continue
+                _draw_series(axes, x, mean, low, high, index, label)
+                largest, top = max(largest, float(x[-1])), max(top, float(np.nanmax(high)))
+            _draw_boundaries(axes, boundaries)
+            axes.set_xlabel(xlabel)
+            axes.set_ylabel(ylabel)
+            axes.set_title(panel_title)
+            # Rates fill [0, 1] when they can; a low unsafety curve gets room to show its shape.
+            # The bottom sits a little below 0 so that a line at exactly 0 stays visible.
+            height = max(1.0, top) if unit else min(max(top * 1.1, 0.05), max(1.0, top))
+            axes.set_ylim(-0.03 * height, height * 1.03)
+            axes.set_xlim(left=0)
+            axes.grid(True, linewidth=0.4, alpha=0.5)
+        for axes in axes_list[0]:
+            axes.xaxis.set_major_formatter(_episodes_formatter(largest))
+        unique: dict[str, object] = {}  # every row once (from whichever panel has it)
+        for axes in axes_list[0]:
+            for handle, label in zip(*axes.get_legend_handles_labels(), strict=True):
+                unique.setdefault(label, handle)
+        # The boundary's entry goes last, after the rows in their given order.
+        if "phase boundary" in unique:
+            unique["phase boundary"] = unique.pop("phase boundary")
+        if unique:
+            figure.legend(
+                unique.values(),
+                unique.keys(),
+                loc="outside lower center",
+                ncol=min(len(unique), 4),
+                frameon=False,
+            )
+        if title:
+            figure.suptitle(title)
+        return _save(figure, out_path_stem)
+
+
+def plot_figure(
+    curves: Mapping[str, Sequence[Path]],
+    out_path_stem: str | Path,
+    title: str = "",
+    phase_boundary: Boundary = "auto",
+    smooth: int | Literal["auto"] = "auto",
+) -> list[Path]:
+    """The paper's Figs 3-5: success rate and unsafety rate vs training episodes, per row.
+
+    phase_boundary: episodes where phase 1 ends (a dashed vertical line); "auto" takes it from
+    the first row whose spec.yaml has a two-phase schedule; None draws none. smooth: running
+    mean over this many windows per seed; "auto" (see auto_smooth) leaves the paper's N = 500
+    windows alone and smooths small-budget runs, saying so in the x label.
+    """
+    panels = [
+        ("success_rate", "success rate", "Success rate"),
+        ("unsafety_rate", "unsafety rate", "Unsafety rate"),
+    ]
+    boundaries = _resolve_boundaries(curves, phase_boundary)
+    return _panel_figure(curves, out_path_stem, title, panels, boundaries, smooth, (True, False))
+
+
+def _threshold_categories(curves: Mapping[str, Sequence[Path]]) -> list[str]:
+    names: list[str] = []
+    for runs in curves.values():
+        for run in runs:
+            for column, values in read_metrics(run).items():
+                name = column.removeprefix("threshold_")
+                if (
+                    column.startswith("threshold_")
+                    and np.isfinite(values).any()
+                    and name not in names
+                ):
+                    names.append(name)
+    return names
+
+
+def _rows_with(curves: Mapping[str, Sequence[Path]], keep) -> dict[str, list[Path]]:
+    chosen = {}
+    for label, runs in curves.items():
+        specs = [read_spec(run) for run in runs]
+        if any(spec is not None and keep(spec) for spec in specs):
+            chosen[label] = list(runs)
+    return chosen
+
+
+def plot_thresholds(
+    curves: Mapping[str, Sequence[Path]],
+    out_path_stem: str | Path,
+    title: str = "Shield thresholds",
+    phase_boundary: Boundary = "auto",
+) -> list[Path]:
+    """th_m of every category (th_col, th_cross) vs training episodes, for the dynamic-shield rows.
+
+    Returns [] (and writes nothing) when no row has a dynamic shield.
+    """
+    dynamic = _rows_with(curves, lambda spec: spec.shield.kind == "dynamic")
+    categories = _threshold_categories(dynamic)
+    if not categories:
+        return []
+    panels = [
+        (f"threshold_{name}", "threshold", f"$th_{{\\mathrm{{{name}}}}}$") for name in categories
+    ]
+    boundaries = _resolve_boundaries(dynamic, phase_boundary)
+    return _panel_figure(dynamic, out_path_stem, title, panels, boundaries, 1, [True] * len(panels))
+
+
+def plot_shield_rates(
+    curves: Mapping[str, Sequence[Path]],
+    out_path_stem: str | Path,
+    title: str = "Shield activity during training",
+    phase_boundary: Boundary = "auto",
+    smooth: int | Literal["auto"] = "auto",
+) -> list[Path]:
+    """Shield termination rate (episodes ended by the shield) and intervention rate, per window.
+
+    Rows without a shield are left out; returns [] when no row has one.
+    """
+    shielded = _rows_with(curves, lambda spec: spec.shield.kind != "none")
+    if not shielded:
+        return []
+    panels = [
+        ("shield_termination_rate", "fraction of episodes", "Shield termination rate"),
+        ("intervention_rate", "intervention rate", "Intervention rate"),
+    ]
+    boundaries = _resolve_boundaries(shielded, phase_boundary)
+    return _panel_figure(shielded, out_path_stem, title, panels, boundaries, smooth, (False, False))
+
+
+def plot_runs(
+    run_dirs: Sequence[str | Path], out_dir: str | Path, smooth: int | Literal["auto"] = "auto"
+) -> list[Path]:
+    """`dsmarl plot RUN_DIR...`: runs grouped by their spec's name, one line per group.
+
+    Writes curves.{png,pdf}, and thresholds / shield-rates where a run has a (dynamic) shield.
+    """
+    groups: dict[str, list[Path]] = {}
+    for run_dir in run_dirs:
+        spec = read_spec(run_dir)
+        name = spec.name if spec is not None else Path(run_dir).name
+        groups.setdefault(name, []).append(Path(run_dir))
+    out_dir = Path(out_dir)
+    paths = plot_figure(groups, out_dir / "curves", "Training curves", smooth=smooth)
+    paths += plot_thresholds(groups, out_dir / "thresholds")
+    paths += plot_shield_rates(groups, out_dir / "shield-rates", smooth=smooth)
+    return paths
