@@ -45,15 +45,17 @@ MIN_DISTANCE = 1e-6
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
 def repulsive_action_kernel(
-    ray_distances, ray_directions, relative, offset, count, d_col, d_cross, gain, low, high
-):
-    """(ax, ay) for one agent; `relative` holds `count` (x, y) pairs flat from `offset`."""
+    ray_rows, ray_start, ray_directions, other_rows, others_start, count, r,
+    d_col, d_cross, gain, low, high,
+):  # fmt: skip
+    """(ax, ay) for agent r: ray distances ray_rows[r, ray_start:ray_start+K]; `count` relative
+    positions as other_rows[r, others_start:others_start+2*count] = [x0, y0, x1, y1, ...]."""
     fx = 0.0
     fy = 0.0
     inv_col = 1.0 / d_col
     inv_cross = 1.0 / d_cross
-    for k in range(ray_distances.shape[0]):
-        d = ray_distances[k]
+    for k in range(ray_directions.shape[0]):
+        d = ray_rows[r, ray_start + k]
         if d < d_col:
             # One division per trigger: (1/d - 1/d_col) / d^2 = (1/d - 1/d_col) (1/d)^2.
             inv = 1.0 / max(d, MIN_DISTANCE)
@@ -61,8 +63,8 @@ def repulsive_action_kernel(
             fx -= weight * ray_directions[k, 0]
             fy -= weight * ray_directions[k, 1]
     for j in range(count):
-        rx = relative[offset + 2 * j]
-        ry = relative[offset + 2 * j + 1]
+        rx = other_rows[r, others_start + 2 * j]
+        ry = other_rows[r, others_start + 2 * j + 1]
         distance = math.sqrt(rx * rx + ry * ry)
         if distance < d_cross and distance > 0.0:
             unit = 1.0 / distance  # -u_j = -(rx, ry) * unit
@@ -97,11 +99,13 @@ def repulsive_action(
     if relative.shape[0] % 2:
         raise ValueError("relative_positions must have shape (J, 2)")
     ax, ay = repulsive_action_kernel(
-        distances,
+        distances.reshape(1, -1),
+        0,
         directions,
-        relative,
+        relative.reshape(1, -1),
         0,
         relative.shape[0] // 2,
+        0,
         float(d_col),
         float(d_cross),
         float(gain),
@@ -113,27 +117,16 @@ def repulsive_action(
 
 @numba.njit(cache=True, error_model="numpy")
 def _repulsive_batch(
-    obs, ray_start, directions, others_start, n_others, d_col, d_cross, gain, low, high
+    rows, ray_start, directions, others_start, n_others, d_col, d_cross, gain, low, high
 ):
-    batch, agents = obs.shape[0], obs.shape[1]
-    n_rays = directions.shape[0]
-    out = np.empty((batch, agents, 2))
-    for b in range(batch):
-        for i in range(agents):
-            ax, ay = repulsive_action_kernel(
-                obs[b, i, ray_start : ray_start + n_rays],
-                directions,
-                obs[b, i],
-                others_start,
-                n_others,
-                d_col,
-                d_cross,
-                gain,
-                low,
-                high,
-            )
-            out[b, i, 0] = ax
-            out[b, i, 1] = ay
+    out = np.empty((rows.shape[0], 2))
+    for r in range(rows.shape[0]):
+        ax, ay = repulsive_action_kernel(
+            rows, ray_start, directions, rows, others_start, n_others, r,
+            d_col, d_cross, gain, low, high,
+        )  # fmt: skip
+        out[r, 0] = ax
+        out[r, 1] = ay
     return out
 
 
@@ -147,9 +140,9 @@ def repulsive_field(
         raise ValueError(f"observations must have shape (B, n, D), got {obs.shape}")
     layout = context.layout
     return _repulsive_batch(
-        obs,
+        obs.reshape(-1, obs.shape[2]),
         layout.rays.start,
-        np.ascontiguousarray(layout.ray_directions, dtype=np.float64),
+        np.array(layout.ray_directions, dtype=np.float64),  # writable: one numba type
         layout.others.start,
         layout.n_agents - 1,
         float(backup_spec.d_col),
@@ -157,4 +150,4 @@ def repulsive_field(
         float(backup_spec.gain),
         float(context.action_low),
         float(context.action_high),
-    )
+    ).reshape((*obs.shape[:2], 2))

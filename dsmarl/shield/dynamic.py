@@ -156,8 +156,10 @@ class DynamicShield:
         kinds, *fixed = self._fused_args  # type: ignore[misc]
         code = fused.MODE_TERMINATE if mode == "terminate" else fused.MODE_INTERVENE
         fused.builtin_shield(
-            obs, act, kinds, th, code, *fixed, values, unsafe, overridden, terminate, applied
-        )
+            obs.reshape(-1, obs.shape[2]), act.reshape(-1, 2), kinds, th, code, *fixed,
+            values.reshape(-1, count), unsafe.reshape(-1, count), overridden.reshape(-1),
+            terminate, applied.reshape(-1, 2),
+        )  # fmt: skip
         if mode == "terminate":
             applied = act  # the proposals, unchanged (not to be applied where terminated)
         return ShieldDecision(applied, unsafe, terminate, overridden, values)

@@ -12,11 +12,7 @@ from __future__ import annotations
 import numba
 
 from dsmarl.shield.backup import repulsive_action_kernel
-from dsmarl.shield.metrics import (
-    _batch_move,
-    agent_clearance_kernel,
-    obstacle_clearance_kernel,
-)
+from dsmarl.shield.metrics import agent_clearance_kernel, obstacle_clearance_kernel, row_move
 
 KIND_OBSTACLE = 0
 KIND_AGENT = 1
@@ -26,45 +22,43 @@ MODE_INTERVENE = 1
 
 @numba.njit(cache=True, error_model="numpy")
 def builtin_shield(
-    obs, actions, kinds, thresholds, mode,
+    rows, actions, kinds, thresholds, mode,
     ray_start, directions, others_start, n_others, vel,
     dt, damping, sensitivity, mass, max_speed, low, high,
     d_col, d_cross, gain,
     values, unsafe, overridden, terminate, applied,
 ):  # fmt: skip
-    """Fill values (B,n,C), unsafe (B,n,C), overridden (B,n), terminate (B,), applied (B,n,2)."""
-    batch, agents = obs.shape[0], obs.shape[1]
-    n_rays = directions.shape[0]
+    """rows (B*n, D), actions (B*n, 2); fills values (B*n, C), unsafe (B*n, C), overridden
+    (B*n,), terminate (B,) and applied (B*n, 2)."""
+    agents = rows.shape[0] // terminate.shape[0]
     categories = kinds.shape[0]
-    for b in range(batch):
+    for b in range(terminate.shape[0]):
         any_unsafe = False
-        for i in range(agents):
-            mx, my = _batch_move(
-                obs, actions, b, i, vel, dt, damping, sensitivity, mass, max_speed, low, high
+        for r in range(b * agents, (b + 1) * agents):
+            mx, my = row_move(
+                rows, actions, r, vel, dt, damping, sensitivity, mass, max_speed, low, high
             )
             agent_unsafe = False
             for c in range(categories):
                 if kinds[c] == KIND_OBSTACLE:
-                    value = obstacle_clearance_kernel(
-                        obs[b, i, ray_start : ray_start + n_rays], directions, mx, my
-                    )
+                    value = obstacle_clearance_kernel(rows, r, ray_start, directions, mx, my)
                 else:
-                    value = agent_clearance_kernel(obs[b, i], others_start, n_others, mx, my)
-                values[b, i, c] = value
+                    value = agent_clearance_kernel(rows, r, others_start, n_others, mx, my)
+                values[r, c] = value
                 flag = value <= thresholds[c]
-                unsafe[b, i, c] = flag
+                unsafe[r, c] = flag
                 agent_unsafe = agent_unsafe or flag
             any_unsafe = any_unsafe or agent_unsafe
             if mode == MODE_INTERVENE and agent_unsafe:
                 ax, ay = repulsive_action_kernel(
-                    obs[b, i, ray_start : ray_start + n_rays], directions, obs[b, i],
-                    others_start, n_others, d_col, d_cross, gain, low, high,
+                    rows, ray_start, directions, rows, others_start, n_others, r,
+                    d_col, d_cross, gain, low, high,
                 )  # fmt: skip
-                applied[b, i, 0] = ax
-                applied[b, i, 1] = ay
-                overridden[b, i] = True
+                applied[r, 0] = ax
+                applied[r, 1] = ay
+                overridden[r] = True
             else:
-                applied[b, i, 0] = actions[b, i, 0]
-                applied[b, i, 1] = actions[b, i, 1]
-                overridden[b, i] = False
+                applied[r, 0] = actions[r, 0]
+                applied[r, 1] = actions[r, 1]
+                overridden[r] = False
         terminate[b] = mode == MODE_TERMINATE and any_unsafe

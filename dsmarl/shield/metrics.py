@@ -73,25 +73,30 @@ def displacement_kernel(vx, vy, ax, ay, dt, damping, sensitivity, mass, max_spee
     return nvx * dt, nvy * dt
 
 
+# The per-agent kernels read agent r's numbers from row r of a 2-D array (the (B*n, D)
+# observations, or a 1-row array in the scalar API) at a column offset: slicing a view per agent
+# inside a numba loop costs reference counting and made the batch kernels ~1.5x slower.
+
+
 @numba.njit(cache=True, inline="always", error_model="numpy")
-def obstacle_clearance_kernel(ray_distances, ray_directions, mx, my):
-    """I_col for one agent: ray_distances (K,), ray_directions (K, 2), move (mx, my)."""
+def obstacle_clearance_kernel(rows, r, start, ray_directions, mx, my):
+    """I_col for agent r: ray distances rows[r, start:start+K], ray_directions (K, 2)."""
     best = np.inf
-    for k in range(ray_distances.shape[0]):
-        value = ray_distances[k] - (ray_directions[k, 0] * mx + ray_directions[k, 1] * my)
+    for k in range(ray_directions.shape[0]):
+        value = rows[r, start + k] - (ray_directions[k, 0] * mx + ray_directions[k, 1] * my)
         if value < best:
             best = value
     return best
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
-def agent_clearance_kernel(relative, offset, count, mx, my):
-    """I_cross for one agent from `count` relative positions stored flat in `relative`
-    ([x0, y0, x1, y1, ...] starting at `offset`): the observation's layout, without a copy."""
+def agent_clearance_kernel(rows, r, start, count, mx, my):
+    """I_cross for agent r from `count` relative positions p_j - p_i stored as
+    rows[r, start:start+2*count] = [x0, y0, x1, y1, ...] (the observation's layout)."""
     best = np.inf
     for j in range(count):
-        rx = relative[offset + 2 * j]
-        ry = relative[offset + 2 * j + 1]
+        rx = rows[r, start + 2 * j]
+        ry = rows[r, start + 2 * j + 1]
         distance = math.sqrt(rx * rx + ry * ry)
         # Two coincident agents have no direction between them; the projection is then 0.
         projection = (rx * mx + ry * my) / distance if distance > 0.0 else 0.0
@@ -136,7 +141,7 @@ def obstacle_clearance(
             f"{distances.shape[0]} ray distances but {directions.shape[0]} ray directions"
         )
     mx, my = (float(x) for x in np.asarray(move, dtype=np.float64).reshape(2))
-    return float(obstacle_clearance_kernel(distances, directions, mx, my))
+    return float(obstacle_clearance_kernel(distances.reshape(1, -1), 0, 0, directions, mx, my))
 
 
 def agent_clearance(relative_positions: np.ndarray, move: np.ndarray) -> float:
@@ -145,7 +150,8 @@ def agent_clearance(relative_positions: np.ndarray, move: np.ndarray) -> float:
     if relative.shape[0] % 2:
         raise ValueError("relative_positions must have shape (J, 2)")
     mx, my = (float(x) for x in np.asarray(move, dtype=np.float64).reshape(2))
-    return float(agent_clearance_kernel(relative, 0, relative.shape[0] // 2, mx, my))
+    count = relative.shape[0] // 2
+    return float(agent_clearance_kernel(relative.reshape(1, -1), 0, 0, count, mx, my))
 
 
 # ---------------------------------------------------------------- vectorized kernels
@@ -157,44 +163,38 @@ def _clip(value, low, high):
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
-def _batch_move(obs, actions, b, i, vel, dt, damping, sensitivity, mass, max_speed, low, high):
-    ax = _clip(actions[b, i, 0], low, high)
-    ay = _clip(actions[b, i, 1], low, high)
+def row_move(rows, actions, r, vel, dt, damping, sensitivity, mass, max_speed, low, high):
+    """Agent r's displacement from its velocity rows[r, vel:vel+2] and clipped action."""
+    ax = _clip(actions[r, 0], low, high)
+    ay = _clip(actions[r, 1], low, high)
     return displacement_kernel(
-        obs[b, i, vel], obs[b, i, vel + 1], ax, ay, dt, damping, sensitivity, mass, max_speed
+        rows[r, vel], rows[r, vel + 1], ax, ay, dt, damping, sensitivity, mass, max_speed
     )
 
 
 @numba.njit(cache=True, error_model="numpy")
 def _obstacle_clearance_batch(
-    obs, actions, ray_start, directions, vel, dt, damping, sensitivity, mass, max_speed, low, high
+    rows, actions, ray_start, directions, vel, dt, damping, sensitivity, mass, max_speed, low, high
 ):
-    batch, agents = obs.shape[0], obs.shape[1]
-    n_rays = directions.shape[0]
-    out = np.empty((batch, agents))
-    for b in range(batch):
-        for i in range(agents):
-            mx, my = _batch_move(
-                obs, actions, b, i, vel, dt, damping, sensitivity, mass, max_speed, low, high
-            )
-            out[b, i] = obstacle_clearance_kernel(
-                obs[b, i, ray_start : ray_start + n_rays], directions, mx, my
-            )
+    out = np.empty(rows.shape[0])
+    for r in range(rows.shape[0]):
+        mx, my = row_move(
+            rows, actions, r, vel, dt, damping, sensitivity, mass, max_speed, low, high
+        )
+        out[r] = obstacle_clearance_kernel(rows, r, ray_start, directions, mx, my)
     return out
 
 
 @numba.njit(cache=True, error_model="numpy")
 def _agent_clearance_batch(
-    obs, actions, others_start, n_others, vel, dt, damping, sensitivity, mass, max_speed, low, high
+    rows, actions, others_start, n_others, vel, dt, damping, sensitivity, mass, max_speed, low, high
 ):
-    batch, agents = obs.shape[0], obs.shape[1]
-    out = np.empty((batch, agents))
-    for b in range(batch):
-        for i in range(agents):
-            mx, my = _batch_move(
-                obs, actions, b, i, vel, dt, damping, sensitivity, mass, max_speed, low, high
-            )
-            out[b, i] = agent_clearance_kernel(obs[b, i], others_start, n_others, mx, my)
+    out = np.empty(rows.shape[0])
+    for r in range(rows.shape[0]):
+        mx, my = row_move(
+            rows, actions, r, vel, dt, damping, sensitivity, mass, max_speed, low, high
+        )
+        out[r] = agent_clearance_kernel(rows, r, others_start, n_others, mx, my)
     return out
 
 
@@ -216,10 +216,10 @@ def obstacle_clearance_metric(
     obs, act = _as_batch(observations, actions)
     c = context
     return _obstacle_clearance_batch(
-        obs,
-        act,
+        obs.reshape(-1, obs.shape[2]),
+        act.reshape(-1, 2),
         c.layout.rays.start,
-        np.ascontiguousarray(c.layout.ray_directions, dtype=np.float64),
+        np.array(c.layout.ray_directions, dtype=np.float64),  # writable: one numba type
         c.layout.velocity.start,
         c.dt,
         c.damping,
@@ -228,7 +228,7 @@ def obstacle_clearance_metric(
         c.max_speed,
         c.action_low,
         c.action_high,
-    )
+    ).reshape(obs.shape[:2])
 
 
 @register_metric("agent_clearance")
@@ -239,8 +239,8 @@ def agent_clearance_metric(
     obs, act = _as_batch(observations, actions)
     c = context
     return _agent_clearance_batch(
-        obs,
-        act,
+        obs.reshape(-1, obs.shape[2]),
+        act.reshape(-1, 2),
         c.layout.others.start,
         c.layout.n_agents - 1,
         c.layout.velocity.start,
@@ -251,4 +251,4 @@ def agent_clearance_metric(
         c.max_speed,
         c.action_low,
         c.action_high,
-    )
+    ).reshape(obs.shape[:2])
