@@ -1,31 +1,30 @@
 """Training throughput benchmarks.
 
-(a) `update_round`: one update round (spec.gradient_steps = 1 gradient step) of the batched learner
-    (dsmarl.learners.MATD3) against the plain per-agent reference (dsmarl.learners.reference: one
-    module and optimizer per agent, a Python loop) on the same batch, in the same process.
-    Default shape: batch 1024, 3 agents, obs 15, actions 2, hidden 64x64, torch threads 2.
+(a) `update_round`: one update round (one gradient step, spec.gradient_steps = 1) of the batched
+    learner (dsmarl.learners.MATD3) against the plain per-agent reference
+    (dsmarl.learners.reference: one module and one Adam per agent, a Python loop) on the same
+    batches, in the same process, interleaved so that load from other processes hits both alike.
+    Default shape: batch 1024, 3 agents, obs 15, actions 2, hidden 64x64, 2 torch threads.
 
-FLOPs counted for a round (a multiply-add = 2 FLOPs; only the matrix products, which dominate;
-elementwise ops, Adam and clipping are left out). With layer sizes s_0..s_L, one forward pass of
-one network over B rows costs F(s) = 2 B sum_l s_l s_(l+1); its backward costs 2 F (gradients of the
-weights and of the inputs), minus the input gradient of the first layer when the input is data
-(2 B s_0 s_1). Actor sizes (D, h.., A), critic sizes (n (D + A), h.., 1), K critics per agent
-(K = 2 for MATD3), n agents, one round:
+FLOPs counted for a round: matrix products only (a multiply-add = 2 FLOPs; elementwise ops, Adam
+and clipping are left out). For layer sizes s_0..s_L, one network's forward over B rows costs
+F(s) = 2 B sum_l s_l s_(l+1); its backward costs 2 F(s) (weight and input gradients) less the
+first layer's input gradient 2 B s_0 s_1 when the input is data. With actor sizes (D, 64, 64, A),
+critic sizes (n (D + A), 64, 64, 1), K critics per agent (MADDPG 1, MATD3 2), n agents:
 
-    targets:   n F(actor) + n K F(critic)                          (no backward)
-    critics:   n K [F(critic) + 2 F(critic) - 2 B s_0 s_1]
-    actors (every policy_delay-th step; counted as a fraction 1 / policy_delay):
-               n [F(actor) + 2 F(actor) - 2 B D h_1]               actor forward + backward
-             + n [F(critic) + F(critic) - 2 B s_1 h_... ]          critic forward + input gradient
+    target actions and target Q:     n F(actor) + n K F(critic)
+    critic step:                     n K (3 F(critic) - 2 B s_0 s_1)
+    actor step (1 / policy_delay):   n (3 F(actor) - 2 B D h_1) + n 2 F(critic)
+                                     (the critic's forward and its input gradient, no weights)
 
-The critic in the actor loss needs input gradients only (no weight gradients): its backward costs
-one F. This count is the work of the algorithm, not of an implementation, so the same number is
-used for both; the reference does more (it also computes the critics' weight gradients in the
-actor step), which is part of what batching saves.
+B 1024, n 3, D 15, A 2: F(actor) = 10.6 MFLOP, F(critic) = 15.2 MFLOP; a MADDPG round is
+375 MFLOP, a MATD3 round 447 MFLOP. This is the algorithm's work, the same number for both
+implementations; the reference does more (its actor step also computes the critics' weight
+gradients), part of what batching saves.
 
-(b) is added by the training loop's benchmark as a second function.
+(b) is the training loop's benchmark, a second function added beside `update_round`.
 
-Run: python benchmarks/train_throughput.py [--algorithm maddpg|matd3] [--repeats 30]
+Run: python benchmarks/train_throughput.py [--algorithm maddpg|matd3|both] [--threads 2]
 """
 
 from __future__ import annotations
@@ -116,6 +115,7 @@ def update_round(
         t_reference += _time_rounds(reference.update, chunk, 0)
     t_b = statistics.median(t_batched[warmup:])
     t_r = statistics.median(t_reference[warmup:])
+    best_b, best_r = min(t_batched[warmup:]), min(t_reference[warmup:])
     flops = round_flops(
         batch_size, n_agents, obs_dim, 2, hidden, learner.n_twins, learner.policy_delay
     )
@@ -124,6 +124,9 @@ def update_round(
         "reference_ms": 1e3 * t_r,
         "ratio": t_r / t_b,
         "mflop_per_round": flops / 1e6,
+        "batched_best_ms": 1e3 * best_b,
+        "reference_best_ms": 1e3 * best_r,
+        "best_ratio": best_r / best_b,
         "batched_gflops": flops / t_b / 1e9,
         "reference_gflops": flops / t_r / 1e9,
     }
@@ -137,7 +140,8 @@ def main() -> None:
     args = parser.parse_args()
     algorithms = ["maddpg", "matd3"] if args.algorithm == "both" else [args.algorithm]
     print(
-        f"(a) one update round, batch 1024, 3 agents, obs 15, hidden 64x64, {args.threads} threads"
+        "(a) one update round (median of rounds), batch 1024, 3 agents, obs 15, hidden 64x64,"
+        f" {args.threads} threads"
     )
     for algorithm in algorithms:
         r = update_round(algorithm, repeats=args.repeats, threads=args.threads)
@@ -146,6 +150,10 @@ def main() -> None:
             f"  reference {r['reference_ms']:6.2f} ms  ratio {r['ratio']:4.2f}x"
             f"  {r['mflop_per_round']:.0f} MFLOP/round  GFLOP/s batched {r['batched_gflops']:5.1f}"
             f"  reference {r['reference_gflops']:5.1f}"
+        )
+        print(
+            f"  {'':6s} fastest round: batched {r['batched_best_ms']:6.2f} ms"
+            f"  reference {r['reference_best_ms']:6.2f} ms  ratio {r['best_ratio']:4.2f}x"
         )
 
 

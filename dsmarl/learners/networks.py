@@ -1,8 +1,9 @@
 """Stacked MLPs: G same-shaped networks evaluated with one batched matmul per layer.
 
-Group g's layer k is `weights[k][g]` (in, out) and `biases[k][g]` (1, out); a forward pass over
-inputs (G, B, in) is one `torch.baddbmm` per layer instead of G separate `nn.Linear` calls. Agents'
-actors are G = n_agents groups; their critics G = n_agents (or 2 n_agents with twins).
+Group g's layer k is `weights[k][g]` (in, out) and `biases[k][g]` (1, out), so group g is the
+nn.Linear stack with weights `weights[k][g].T`. A forward pass over inputs (G, B, in) is one
+`torch.baddbmm` per layer instead of G separate `nn.Linear` calls. Agents' actors are G = n_agents
+groups; their critics G = n_agents, or 2 n_agents with twins.
 """
 
 from __future__ import annotations
