@@ -13,6 +13,7 @@ from collections.abc import Sequence
 
 import torch
 
+from dsmarl.learners.errors import NonFiniteError
 from dsmarl.learners.networks import StackedMLP, clip_group_grad_norms_
 
 
@@ -70,10 +71,13 @@ class CostCritic:
     ) -> torch.Tensor:
         """One gradient step on the TD error (mean over the batch, summed over agents), then Polyak.
 
-        Returns the loss (summed over agents) before the step, for logging and finiteness checks.
+        Returns the loss (summed over agents) before the step; raises NonFiniteError before stepping
+        if it is NaN or infinite.
         """
         y = self.td_targets(cost, next_obs, next_backup_actions, not_done)
         loss = (self.values(obs, actions) - y).pow(2).mean(dim=0).sum()
+        if not bool(torch.isfinite(loss)):
+            raise NonFiniteError(f"cost_loss is {float(loss)}; cost critic not updated")
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         if self.grad_clip is not None:

@@ -34,20 +34,13 @@ import numpy as np
 import torch
 
 from dsmarl.learners.cost_critic import CostCritic
+from dsmarl.learners.errors import DeviceError, NonFiniteError
 from dsmarl.learners.networks import StackedMLP, clip_group_grad_norms_
 from dsmarl.learners.noise import add_gaussian_noise
 from dsmarl.spec.learner import LearnerSpec
 from dsmarl.spec.shield import SailrSpec
 
 Batch = Mapping[str, "np.ndarray | torch.Tensor"]
-
-
-class NonFiniteError(FloatingPointError):
-    """A loss or a parameter became NaN or infinite during an update."""
-
-
-class DeviceError(RuntimeError):
-    """The spec asks for a torch device this machine does not have."""
 
 
 def resolve_device(name: str) -> torch.device:
@@ -240,7 +233,7 @@ class MATD3:
                 # the real end of the episode only: SAILR's absorption is the policy learner's view
                 (1.0 - b["terminal"]).unsqueeze(1),
             )
-            losses["cost_loss"] = self._check("cost_loss", cost_loss) / n
+            losses["cost_loss"] = float(cost_loss) / n
 
         if self.critic_steps % self.policy_delay == 0:
             losses["actor_loss"] = self._actor_step(b, x) / n

@@ -215,3 +215,15 @@ def test_sailr_cost_critic_targets_and_learning():
     changed[:, 1] += 10
     after = learner.cost_values(changed, batch["actions"])
     assert np.array_equal(after[:, 0], learner.cost_values(batch["obs"], batch["actions"])[:, 0])
+
+
+def test_non_finite_cost_loss_raises_before_the_cost_step():
+    learner = MATD3(LearnerSpec(hidden_sizes=(8,)), 3, 5, seed=0, sailr=SailrSpec())
+    rng = np.random.default_rng(0)
+    batch = make_batch(rng, size=16)
+    batch["cost"] = np.full((16, 3), np.inf, dtype=np.float32)
+    batch["next_backup_actions"] = np.zeros((16, 3, 2), dtype=np.float32)
+    before = _params(learner.cost_critic.net)
+    with pytest.raises(NonFiniteError, match="cost_loss"):
+        learner.update(batch)
+    assert _same(before, _params(learner.cost_critic.net))
