@@ -65,17 +65,20 @@ class DynamicShield:
 
     def _fused_arguments(self) -> tuple | None:
         """The one-pass kernel's fixed arguments, or None if some part is user code."""
-        kinds = {
-            obstacle_clearance_metric: fused.KIND_OBSTACLE,
-            agent_clearance_metric: fused.KIND_AGENT,
-        }
-        if self.backup_function is not repulsive_field or any(
-            f not in kinds for f in self.metric_functions
+        functions = self.metric_functions
+        builtins = (obstacle_clearance_metric, agent_clearance_metric)
+        if (
+            self.backup_function is not repulsive_field
+            or any(f not in builtins for f in functions)
+            or len(set(functions)) != len(functions)
         ):
             return None
+        col = functions.index(builtins[0]) if builtins[0] in functions else -1
+        cross = functions.index(builtins[1]) if builtins[1] in functions else -1
         c, layout = self.context, self.context.layout
         return (
-            np.array([kinds[f] for f in self.metric_functions], dtype=np.int64),
+            col,
+            cross,
             layout.rays.start,
             np.array(layout.ray_directions, dtype=np.float64),  # writable: one numba type
             layout.others.start,
@@ -153,10 +156,10 @@ class DynamicShield:
         overridden = np.empty((batch, agents), dtype=bool)
         terminate = np.empty(batch, dtype=bool)
         applied = np.empty((batch, agents, 2))
-        kinds, *fixed = self._fused_args  # type: ignore[misc]
+        col, cross, *fixed = self._fused_args  # type: ignore[misc]
         code = fused.MODE_TERMINATE if mode == "terminate" else fused.MODE_INTERVENE
         fused.builtin_shield(
-            obs.reshape(-1, obs.shape[2]), act.reshape(-1, 2), kinds, th, code, *fixed,
+            obs.reshape(-1, obs.shape[2]), act.reshape(-1, 2), col, cross, th, code, *fixed,
             values.reshape(-1, count), unsafe.reshape(-1, count), overridden.reshape(-1),
             terminate, applied.reshape(-1, 2),
         )  # fmt: skip

@@ -79,13 +79,28 @@ def displacement_kernel(vx, vy, ax, ay, dt, damping, sensitivity, mass, max_spee
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
+def ray_term(distance, ux, uy, mx, my):
+    """One ray's d_obs_k - dot(u_k, move)."""
+    return distance - (ux * mx + uy * my)
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def agent_term(rx, ry, mx, my):
+    """One agent's d_ag_j - dot(u_j, move), from r_j = p_j - p_i."""
+    distance = math.sqrt(rx * rx + ry * ry)
+    # Two coincident agents have no direction between them; the projection is then 0.
+    projection = (rx * mx + ry * my) / distance if distance > 0.0 else 0.0
+    return distance - projection
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def obstacle_clearance_kernel(rows, r, start, ray_directions, mx, my):
     """I_col for agent r: ray distances rows[r, start:start+K], ray_directions (K, 2)."""
     best = np.inf
     for k in range(ray_directions.shape[0]):
-        value = rows[r, start + k] - (ray_directions[k, 0] * mx + ray_directions[k, 1] * my)
-        if value < best:
-            best = value
+        # min() is branch-free: which ray is nearest is unpredictable.
+        best = min(best, ray_term(rows[r, start + k], ray_directions[k, 0],
+                                  ray_directions[k, 1], mx, my))  # fmt: skip
     return best
 
 
@@ -95,14 +110,7 @@ def agent_clearance_kernel(rows, r, start, count, mx, my):
     rows[r, start:start+2*count] = [x0, y0, x1, y1, ...] (the observation's layout)."""
     best = np.inf
     for j in range(count):
-        rx = rows[r, start + 2 * j]
-        ry = rows[r, start + 2 * j + 1]
-        distance = math.sqrt(rx * rx + ry * ry)
-        # Two coincident agents have no direction between them; the projection is then 0.
-        projection = (rx * mx + ry * my) / distance if distance > 0.0 else 0.0
-        value = distance - projection
-        if value < best:
-            best = value
+        best = min(best, agent_term(rows[r, start + 2 * j], rows[r, start + 2 * j + 1], mx, my))
     return best
 
 
