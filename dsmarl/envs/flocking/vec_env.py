@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from typing import Any, NamedTuple
 
 import numba
@@ -17,6 +18,14 @@ from dsmarl.spec.layout import ObservationLayout
 PARALLEL_MIN_ENVS = 256
 # Environments per parallel work item: big enough to amortise the call, small enough to balance.
 CHUNK = 64
+
+# Output buffer sets kept for reuse. Fresh arrays each step cost ~700 page faults per step at
+# B = 4096 (half the step's time, measured); a set is reused only once nothing outside the pool
+# refers to any of its arrays (CPython refcounts), so results a caller still holds never change.
+_POOL_SIZE = 4
+# References to a pooled array while the pool checks it: the pool's tuple, the loop variable and
+# getrefcount's own argument.
+_FREE_REFS = 3
 
 _STATE_KEYS = (
     "positions",
@@ -106,6 +115,7 @@ class VecFlockingEnv:
         self._rng = stream_states(seed, 0, b)
         self._no_terminate = np.zeros(b, dtype=np.bool_)
         self._all = np.ones(b, dtype=np.bool_)
+        self._pool: list[tuple[np.ndarray, ...]] = []
         self._state_arrays = (
             self._pos,
             self._vel,
@@ -150,7 +160,7 @@ class VecFlockingEnv:
 
         See StepResult for what finished environments return.
         """
-        b, n, d = self.num_envs, self.n_agents, self.obs_dim
+        b, n = self.num_envs, self.n_agents
         actions = np.ascontiguousarray(actions, dtype=np.float64)
         if actions.shape != (b, n, 2):
             raise ValueError(f"actions must have shape {(b, n, 2)}, got {actions.shape}")
@@ -160,11 +170,7 @@ class VecFlockingEnv:
             terminate = np.ascontiguousarray(terminate, dtype=np.bool_)
             if terminate.shape != (b,):
                 raise ValueError(f"terminate must have shape {(b,)}, got {terminate.shape}")
-        obs = np.empty((b, n, d))
-        final = np.empty((b, n, d))
-        rewards = np.empty((b, n))
-        flags = np.empty((K.N_FLAGS + 2 * n, b), dtype=np.bool_)
-        lengths = np.empty(b, dtype=np.int64)
+        obs, final, rewards, flags, lengths = self._buffers()
         args = (
             *self._state_arrays, self._params, self._directions,
             actions, terminate, obs, final, rewards, flags, lengths,
@@ -188,6 +194,23 @@ class VecFlockingEnv:
             shield_terminated=flags[K.F_SHIELD],
             episode_length=lengths,
         )
+
+    def _buffers(self) -> tuple[np.ndarray, ...]:
+        """Output arrays for one step: a pooled set nobody else holds, or a fresh one."""
+        for buffers in self._pool:
+            if all(sys.getrefcount(a) <= _FREE_REFS for a in buffers):
+                return buffers
+        b, n, d = self.num_envs, self.n_agents, self.obs_dim
+        buffers = (
+            np.empty((b, n, d)),
+            np.empty((b, n, d)),
+            np.empty((b, n)),
+            np.empty((K.N_FLAGS + 2 * n, b), dtype=np.bool_),
+            np.empty(b, dtype=np.int64),
+        )
+        if len(self._pool) < _POOL_SIZE:
+            self._pool.append(buffers)
+        return buffers
 
     # ------------------------------------------------------------------------ checkpointing
     def get_state(self) -> dict[str, np.ndarray]:
