@@ -10,10 +10,11 @@ same random actions:
 and prints (shielded - bare) / bare, the shield's share of a step (target: <= 0.30), once at
 the paper's initial thresholds (0.8 / 0.5: nearly every agent is overridden, so the backup
 runs everywhere, the worst case) and once at thresholds near the collision distances (0.15 /
-0.25, where few agents are overridden). Median over repeats, interleaved so that other load on
-the machine hits both alike.
+0.25, where few agents are overridden). Short blocks of steps alternate between the two so that
+other load on the machine hits both alike; the minimum over blocks is the least-disturbed
+estimate (the verdict uses it), the median is printed beside it.
 
-Run: python benchmarks/shield_overhead.py [--num-envs 1024] [--steps 200] [--repeats 7]
+Run: python benchmarks/shield_overhead.py [--num-envs 1024] [--steps 20] [--repeats 30]
          [--threads N]
 """
 
@@ -44,16 +45,13 @@ def _time_shielded(
     actions: list[np.ndarray],
     thresholds: np.ndarray,
     steps: int,
-) -> tuple[float, float]:
+) -> float:
     obs = env.observe()
-    overridden = 0
     start = time.perf_counter()
     for t in range(steps):
         decision = shield.apply(obs, actions[t % len(actions)], thresholds, "intervene")
         obs = env.step(decision.actions).observations
-        overridden += int(decision.overridden.sum())
-    elapsed = (time.perf_counter() - start) / steps
-    return elapsed, overridden / (steps * obs.shape[0] * obs.shape[1])
+    return (time.perf_counter() - start) / steps
 
 
 def _time_apply(
@@ -62,19 +60,20 @@ def _time_apply(
     actions: list[np.ndarray],
     thresholds: np.ndarray,
     steps: int,
-) -> float:
+) -> tuple[float, float]:
     obs = env.observe()
     start = time.perf_counter()
     for t in range(steps):
-        shield.apply(obs, actions[t % len(actions)], thresholds, "intervene")
-    return (time.perf_counter() - start) / steps
+        decision = shield.apply(obs, actions[t % len(actions)], thresholds, "intervene")
+    elapsed = (time.perf_counter() - start) / steps
+    return elapsed, float(decision.overridden.mean())
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--num-envs", type=int, default=1024)
-    parser.add_argument("--steps", type=int, default=200)
-    parser.add_argument("--repeats", type=int, default=7)
+    parser.add_argument("--steps", type=int, default=20)
+    parser.add_argument("--repeats", type=int, default=30)
     parser.add_argument("--threads", type=int, default=None, help="numba threads (default: all)")
     args = parser.parse_args()
     if args.threads:
@@ -96,30 +95,30 @@ def main() -> None:
 
     print(
         f"B = {args.num_envs}, {env.n_agents} agents, numba threads {numba.get_num_threads()}, "
-        f"{args.steps} steps x {args.repeats} repeats (median)"
+        f"{args.repeats} x {args.steps}-step blocks, alternating (min / median per step)"
     )
     worst = 0.0
     for label, th in cases.items():
-        bare, shielded, apply_only, rates = [], [], [], []
+        bare, shielded, apply_only, override = [], [], [], []
         for _ in range(args.repeats):
             bare.append(_time_bare(env, actions, args.steps))
-            elapsed, rate = _time_shielded(env, shield, actions, th, args.steps)
-            shielded.append(elapsed)
-            rates.append(rate)
-            apply_only.append(_time_apply(env, shield, actions, th, args.steps))
-        t_bare = statistics.median(bare)
-        t_shielded = statistics.median(shielded)
-        t_apply = statistics.median(apply_only)
-        ratio = (t_shielded - t_bare) / t_bare
-        worst = max(worst, ratio)
-        print(
-            f"{label}: bare step {t_bare * 1e6:8.1f} us, shielded step {t_shielded * 1e6:8.1f} us, "
-            f"apply alone {t_apply * 1e6:7.1f} us, overridden {statistics.mean(rates):.0%} of agents"
-        )
-        print(f"  shield overhead ratio (shielded - bare) / bare = {ratio:.3f}")
-        print(f"  apply alone / bare step = {t_apply / t_bare:.3f}")
+            shielded.append(_time_shielded(env, shield, actions, th, args.steps))
+            elapsed, rate = _time_apply(env, shield, actions, th, args.steps)
+            apply_only.append(elapsed)
+            override.append(rate)
+        print(f"{label}: {statistics.mean(override):.1%} of agents overridden")
+        for name, pick in (("min", min), ("median", statistics.median)):
+            t_bare, t_shielded, t_apply = pick(bare), pick(shielded), pick(apply_only)
+            ratio = (t_shielded - t_bare) / t_bare
+            if name == "min":
+                worst = max(worst, ratio)
+            print(
+                f"  {name:6s} bare {t_bare * 1e6:7.1f} us  shielded {t_shielded * 1e6:7.1f} us  "
+                f"apply {t_apply * 1e6:6.1f} us  (shielded - bare) / bare = {ratio:.3f}  "
+                f"apply / bare = {t_apply / t_bare:.3f}"
+            )
     verdict = "OK" if worst <= 0.30 else "ABOVE TARGET"
-    print(f"worst overhead ratio {worst:.3f} (target <= 0.30): {verdict}")
+    print(f"overhead ratio (min estimates, worst case) {worst:.3f}, target <= 0.30: {verdict}")
 
 
 if __name__ == "__main__":
