@@ -171,7 +171,7 @@ def _running_mean(y: np.ndarray, width: int) -> np.ndarray:
 
 def _episodes_formatter(largest: float) -> FuncFormatter:
     if largest >= 10_000:
-        return FuncFormatter(lambda value, _: f"{value / 1000:g}k")
+        return FuncFormatter(lambda value, _: f"{value / 1000:g}k" if value else "0")
     return FuncFormatter(lambda value, _: f"{value:g}")
 
 
@@ -185,6 +185,8 @@ def _draw_series(
     label: str,
 ) -> None:
     colour = COLOURS[index % len(COLOURS)]
+    # ~8 markers per line, shifted per line so that coinciding curves still show every marker.
+    step = max(1, x.size // 8)
     axes.fill_between(x, low, high, color=colour, alpha=0.18, linewidth=0)
     axes.plot(
         x,
@@ -194,7 +196,7 @@ def _draw_series(
         linewidth=1.3,
         marker=MARKERS[index % len(MARKERS)],
         markersize=3.5,
-        markevery=max(1, x.size // 8),
+        markevery=(index * step // 3 % step, step),
         label=label,
     )
 

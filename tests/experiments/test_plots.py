@@ -1,0 +1,154 @@
+"""Plots: aggregation over seeds (uneven lengths too), phase boundaries, and the files written.
+
+Run directories are written here by hand (spec.yaml from a real spec, metrics.csv with the
+training loop's own columns), so that the curves' values are known and the tests take seconds.
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from dsmarl.experiments.plots import (
+    aggregate,
+    auto_smooth,
+    figure_boundaries,
+    plot_figure,
+    plot_runs,
+    plot_shield_rates,
+    plot_thresholds,
+    read_metrics,
+)
+from dsmarl.spec import dump_spec, load_spec
+from dsmarl.training.metrics_log import columns_for
+
+ROOT = Path(__file__).resolve().parents[2]
+SPECS = ROOT / "specs" / "flocking"
+
+
+def make_run(root: Path, spec_file: str, seed: int, windows: int, offset: float = 0.0) -> Path:
+    """A run directory of `windows` windows of 500 episodes with smooth, known curves."""
+    spec = load_spec(SPECS / spec_file).model_copy(update={"seed": seed})
+    run = root / f"{spec.name}-s{seed}"
+    run.mkdir(parents=True)
+    (run / "spec.yaml").write_text(dump_spec(spec))
+    categories = [category.name for category in spec.shield.categories]
+    dynamic = spec.shield.kind == "dynamic"
+    with open(run / "metrics.csv", "w", newline="") as file:
+        writer = csv.DictWriter(file, fieldnames=columns_for(categories), lineterminator="\n")
+        writer.writeheader()
+        for window in range(1, windows + 1):
+            progress = window / 200
+            row = {
+                "window": window,
+                "episodes": window * 500,
+                "phase": 1 if window <= 100 else 2,
+                "mode": spec.schedule[0].mode,
+                "success_rate": min(1.0, progress + offset),
+                "unsafety_rate": max(0.0, 0.3 * (1 - progress) + offset / 10),
+                "shield_termination_rate": 0.2 * (1 - progress) if dynamic else 0.0,
+                "intervention_rate": 0.01 if spec.shield.kind != "none" else 0.0,
+                "wall_time_s": window * 1.5,
+            }
+            for name in categories:
+                row[f"threshold_{name}"] = 0.8 - 0.002 * window if dynamic else ""
+            writer.writerow(row)
+    return run
+
+
+@pytest.fixture
+def curves(tmp_path) -> dict[str, list[Path]]:
+    return {
+        "MADDPG": [make_run(tmp_path, "maddpg.yaml", s, 200, 0.01 * s) for s in range(3)],
+        "SAILR-MADDPG": [make_run(tmp_path, "sailr-maddpg.yaml", s, 200) for s in range(3)],
+        # seed 2 failed after 120 of 200 windows
+        "DS-MADDPG": [
+            make_run(tmp_path, "ds-maddpg.yaml", s, 120 if s == 2 else 200, 0.02 * s)
+            for s in range(3)
+        ],
+    }
+
+
+def test_aggregate_is_mean_and_range_over_seeds(curves):
+    runs = [read_metrics(run) for run in curves["MADDPG"]]
+    x, mean, low, high = aggregate(runs, "success_rate")
+    assert x.tolist() == [500.0 * w for w in range(1, 201)]
+    success = np.array([run["success_rate"] for run in runs])
+    np.testing.assert_allclose(mean, success.mean(0))
+    np.testing.assert_allclose(low, success.min(0))
+    np.testing.assert_allclose(high, success.max(0))
+
+
+def test_aggregate_handles_a_seed_that_stopped_early(curves):
+    runs = [read_metrics(run) for run in curves["DS-MADDPG"]]
+    x, mean, _, _ = aggregate(runs, "success_rate")
+    assert x.size == 200 and np.isfinite(mean).all()
+    early = [run["success_rate"][:120] for run in runs]
+    np.testing.assert_allclose(mean[:120], np.mean(early, 0))
+    late = [run["success_rate"][120:] for run in runs[:2]]  # only the two seeds that went on
+    np.testing.assert_allclose(mean[120:], np.mean(late, 0))
+
+
+def test_aggregate_without_data_is_empty(tmp_path):
+    assert aggregate([read_metrics(tmp_path / "nowhere")], "success_rate")[0].size == 0
+
+
+def test_smoothing_is_a_trailing_running_mean(curves):
+    runs = [read_metrics(curves["MADDPG"][0])]
+    _, mean, _, _ = aggregate(runs, "unsafety_rate", smooth=3)
+    raw = runs[0]["unsafety_rate"]
+    assert mean[0] == pytest.approx(raw[0])
+    assert mean[1] == pytest.approx(raw[:2].mean())
+    assert mean[10] == pytest.approx(raw[8:11].mean())
+
+
+def test_auto_smoothing_leaves_the_papers_windows_alone():
+    assert auto_smooth(np.arange(1, 201) * 500.0) == 1  # N = 500
+    assert auto_smooth(np.arange(1, 201) * 15.0) == 7  # N = 15 (quick): ~100 episodes
+    assert auto_smooth(np.arange(1, 31) * 1.0) == 3  # never more than a tenth of the run
+
+
+def test_phase_boundary_comes_from_the_two_phase_spec(curves):
+    assert figure_boundaries(curves) == [50_000.0]
+    assert figure_boundaries({"MADDPG": curves["MADDPG"]}) == []
+
+
+def _assert_figure_files(paths: list[Path], stem: Path) -> None:
+    assert paths == [stem.with_name(stem.name + ".png"), stem.with_name(stem.name + ".pdf")]
+    png, pdf = (path.read_bytes() for path in paths)
+    assert png.startswith(b"\x89PNG\r\n\x1a\n") and len(png) > 5_000
+    assert pdf.startswith(b"%PDF") and len(pdf) > 5_000
+
+
+def test_plot_figure_writes_png_and_pdf(curves, tmp_path):
+    stem = tmp_path / "figures" / "fig3"
+    _assert_figure_files(plot_figure(curves, stem, "Main experiments (Fig. 3)"), stem)
+
+
+def test_plot_figure_tolerates_a_row_without_runs(curves, tmp_path):
+    stem = tmp_path / "partial"
+    paths = plot_figure({**curves, "MATD3": [tmp_path / "failed-run"]}, stem, phase_boundary=None)
+    _assert_figure_files(paths, stem)
+
+
+def test_thresholds_and_shield_rates(curves, tmp_path):
+    _assert_figure_files(plot_thresholds(curves, tmp_path / "th"), tmp_path / "th")
+    _assert_figure_files(plot_shield_rates(curves, tmp_path / "rates"), tmp_path / "rates")
+    plain = {"MADDPG": curves["MADDPG"]}
+    assert plot_thresholds(plain, tmp_path / "none") == []  # no dynamic shield: no figure
+    assert plot_shield_rates(plain, tmp_path / "none") == []
+    assert not list(tmp_path.glob("none.*"))
+
+
+def test_plot_runs_groups_by_spec_name(curves, tmp_path):
+    run_dirs = [run for runs in curves.values() for run in runs]
+    paths = plot_runs(run_dirs, tmp_path / "plots")
+    assert sorted(path.name for path in paths) == sorted(
+        f"{stem}.{ext}"
+        for stem in ("curves", "thresholds", "shield-rates")
+        for ext in ("png", "pdf")
+    )
+    assert all(path.stat().st_size > 0 for path in paths)
