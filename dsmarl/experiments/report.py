@@ -134,7 +134,9 @@ class Report:
     claims: list[ClaimResult]
     created: str = ""
     report_version: int = REPORT_VERSION
-    notes: list[str] = field(default_factory=list)
+    notes: list[str] = field(
+        default_factory=list
+    )  # free lines shown under the table (command, wall time)
 
     def to_dict(self) -> dict[str, Any]:
         data = asdict(self)
@@ -560,6 +562,8 @@ def render_report(report: Report, console: Console) -> None:
     console.print(main)
     console.print(Text(_budget_line(report).replace("`", ""), style="dim"))
     console.print(Text(_method_line(report), style="dim"))
+    for note in report.notes:
+        console.print(Text(note, style="dim"))
 
     extra = Table(
         title="Beyond the paper: shielded and unshielded final policies", title_justify="left"
@@ -617,6 +621,7 @@ def report_markdown(report: Report) -> str:
         cells.append(_row_seeds(row))
         out.append("| " + " | ".join(cells) + " |")
     out += ["", _budget_line(report) + ".", "", _method_line(report), ""]
+    out += [*(f"{_md_escape(note)}\n" for note in report.notes)]
 
     out += [
         "### Beyond the paper (not in the paper's Table I)",
