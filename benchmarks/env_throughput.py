@@ -3,9 +3,10 @@
     python benchmarks/env_throughput.py [--batch-sizes 1 64 1024 4096] [--threads N] [--no-vmas]
 
 Both run in this process, alternately (the best of --rounds rounds each, so that load from other
-processes penalises neither more), with the same thread count (default: the cores this process
-may use): 3 agents, 5 obstacles, 7 rangefinder / lidar rays, continuous actions, random forces
-(a pool of pre-drawn batches, so drawing them is not timed). dsmarl's own default is 4
+processes penalises neither more), with the same thread count (default: the free cores, i.e. the
+cores this process may use less the 1-minute load average, at least 1): 3 agents, 5 obstacles,
+7 rangefinder / lidar rays, continuous actions, random forces (a pool of pre-drawn batches, so
+drawing them is not timed). dsmarl's own default is 4
 obstacles; 5 here match VMAS. Printed: environment-steps per second of both, the ratio, and
 dsmarl's time per environment-step against an arithmetic floor.
 
@@ -58,6 +59,12 @@ def clock_ghz() -> float:
     return 3.0
 
 
+def free_cores() -> int:
+    """Cores this process may use, less those other processes keep busy (1-minute load)."""
+    cores = len(os.sched_getaffinity(0))
+    return max(1, min(cores, round(cores - os.getloadavg()[0])))
+
+
 def floor_ns(threads: int) -> float:
     cycles = FLOPS_PER_STEP / FLOPS_PER_CYCLE + SQRT_PER_STEP * CYCLES_PER_SQRT
     return cycles / clock_ghz() / threads
@@ -103,11 +110,13 @@ def bench_vmas(b: int, seconds: float) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--batch-sizes", type=int, nargs="+", default=[1, 64, 1024, 4096])
-    parser.add_argument("--threads", type=int, default=len(os.sched_getaffinity(0)))
+    parser.add_argument("--threads", type=int, default=None, help="default: free cores")
     parser.add_argument("--seconds", type=float, default=0.5, help="per measurement")
     parser.add_argument("--rounds", type=int, default=3, help="alternating rounds; best is kept")
     parser.add_argument("--no-vmas", action="store_true", help="time dsmarl only")
     args = parser.parse_args()
+    # Oversubscribed threads make both sides' parallel regions wait on descheduled workers.
+    args.threads = args.threads or free_cores()
 
     import numba
 

@@ -13,8 +13,8 @@ from dsmarl.envs.flocking.rng import stream_states
 from dsmarl.spec.env import EnvSpec
 from dsmarl.spec.layout import ObservationLayout
 
-# Below this many environments the serial kernel wins: a prange launch costs ~10-20 us, about as
-# much as stepping 64 environments on one core (measured: see benchmarks/env_throughput.py).
+# Below this many environments the serial kernel runs: a prange launch costs ~10-20 us, which is
+# small beside the ~80 us of 256 environments on one core (~300 ns each) but not beside 64.
 PARALLEL_MIN_ENVS = 256
 # Environments per parallel work item: big enough to amortise the call, small enough to balance.
 CHUNK = 64
@@ -71,9 +71,9 @@ class StepResult(NamedTuple):
 class VecFlockingEnv:
     """B independent flocking navigation environments (DESIGN §2), stepped together.
 
-    `env_options` are EnvSpec fields (unknown keys raise pydantic's ValidationError). All numbers
-    are float64: a float32 kernel was not faster (the step is bound by branches and sqrt, not by
-    memory), and float64 keeps the shield's metrics exactly comparable to the collision tests.
+    `env_options` are EnvSpec fields (unknown keys raise pydantic's ValidationError, a
+    ValueError). All numbers are float64 (observations included): float32 was not measured to be
+    faster, and float64 keeps the shield's metrics exactly comparable to the collision tests.
 
     Each environment ends its episode on success, a real collision (`col` or `cross`, a crash),
     leaving the arena, or the time limit (a truncation), and is reset inside the step kernel.
