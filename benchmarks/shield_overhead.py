@@ -15,7 +15,7 @@ other load on the machine hits both alike; the minimum over blocks is the least-
 estimate (the verdict uses it), the median is printed beside it.
 
 Run: python benchmarks/shield_overhead.py [--num-envs 1024] [--steps 20] [--repeats 30]
-         [--threads N]
+         [--threads 1] [--clock cpu|wall]
 """
 
 from __future__ import annotations
@@ -31,12 +31,14 @@ from dsmarl.envs.flocking import VecFlockingEnv
 from dsmarl.shield import DynamicShield
 from dsmarl.spec import EnvSpec, ShieldSpec
 
+_clock = time.perf_counter
+
 
 def _time_bare(env: VecFlockingEnv, actions: list[np.ndarray], steps: int) -> float:
-    start = time.perf_counter()
+    start = _clock()
     for t in range(steps):
         env.step(actions[t % len(actions)])
-    return (time.perf_counter() - start) / steps
+    return (_clock() - start) / steps
 
 
 def _time_shielded(
@@ -47,11 +49,11 @@ def _time_shielded(
     steps: int,
 ) -> float:
     obs = env.observe()
-    start = time.perf_counter()
+    start = _clock()
     for t in range(steps):
         decision = shield.apply(obs, actions[t % len(actions)], thresholds, "intervene")
         obs = env.step(decision.actions).observations
-    return (time.perf_counter() - start) / steps
+    return (_clock() - start) / steps
 
 
 def _time_apply(
@@ -62,10 +64,10 @@ def _time_apply(
     steps: int,
 ) -> tuple[float, float]:
     obs = env.observe()
-    start = time.perf_counter()
+    start = _clock()
     for t in range(steps):
         decision = shield.apply(obs, actions[t % len(actions)], thresholds, "intervene")
-    elapsed = (time.perf_counter() - start) / steps
+    elapsed = (_clock() - start) / steps
     return elapsed, float(decision.overridden.mean())
 
 
@@ -74,10 +76,19 @@ def main() -> None:
     parser.add_argument("--num-envs", type=int, default=1024)
     parser.add_argument("--steps", type=int, default=20)
     parser.add_argument("--repeats", type=int, default=30)
-    parser.add_argument("--threads", type=int, default=None, help="numba threads (default: all)")
+    parser.add_argument("--threads", type=int, default=1, help="numba threads (default 1)")
+    parser.add_argument(
+        "--clock",
+        choices=("cpu", "wall"),
+        default=None,
+        help="cpu: this thread's CPU time (default with 1 thread: robust on a shared machine, "
+        "where wall time counts other processes' turns); wall: elapsed time (default otherwise)",
+    )
     args = parser.parse_args()
-    if args.threads:
-        numba.set_num_threads(args.threads)
+    numba.set_num_threads(args.threads)
+    global _clock
+    clock = args.clock or ("cpu" if args.threads == 1 else "wall")
+    _clock = time.thread_time if clock == "cpu" else time.perf_counter
 
     env_spec = EnvSpec()
     env = VecFlockingEnv(args.num_envs, seed=0)
@@ -95,7 +106,8 @@ def main() -> None:
 
     print(
         f"B = {args.num_envs}, {env.n_agents} agents, numba threads {numba.get_num_threads()}, "
-        f"{args.repeats} x {args.steps}-step blocks, alternating (min / median per step)"
+        f"{args.repeats} x {args.steps}-step blocks, alternating, {clock} time "
+        "(min / median per step)"
     )
     worst = 0.0
     for label, th in cases.items():

@@ -149,20 +149,11 @@ class DynamicShield:
     def _apply_fused(
         self, obs: np.ndarray, act: np.ndarray, th: np.ndarray, mode: str
     ) -> ShieldDecision:
-        batch, agents = act.shape[0], act.shape[1]
-        count = th.shape[0]
-        values = np.empty((batch, agents, count))
-        unsafe = np.empty((batch, agents, count), dtype=bool)
-        overridden = np.empty((batch, agents), dtype=bool)
-        terminate = np.empty(batch, dtype=bool)
-        applied = np.empty((batch, agents, 2))
         col, cross, *fixed = self._fused_args  # type: ignore[misc]
         code = fused.MODE_TERMINATE if mode == "terminate" else fused.MODE_INTERVENE
-        fused.builtin_shield(
-            obs.reshape(-1, obs.shape[2]), act.reshape(-1, 2), col, cross, th, code, *fixed,
-            values.reshape(-1, count), unsafe.reshape(-1, count), overridden.reshape(-1),
-            terminate, applied.reshape(-1, 2),
-        )  # fmt: skip
+        values, unsafe, overridden, terminate, applied = fused.builtin_shield(
+            obs, act, col, cross, th, code, *fixed
+        )
         if mode == "terminate":
             applied = act  # the proposals, unchanged (not to be applied where terminated)
         return ShieldDecision(applied, unsafe, terminate, overridden, values)

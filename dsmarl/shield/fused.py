@@ -21,22 +21,30 @@ MODE_INTERVENE = 1
 
 @numba.njit(cache=True, error_model="numpy")
 def builtin_shield(
-    rows, actions, col_index, cross_index, thresholds, mode,
+    observations, proposed, col_index, cross_index, thresholds, mode,
     ray_start, directions, others_start, n_others, vel,
     dt, damping, sensitivity, mass, max_speed, low, high,
     d_col, d_cross, gain,
-    values, unsafe, overridden, terminate, applied,
 ):  # fmt: skip
-    """rows (B*n, D), actions (B*n, 2); fills values (B*n, C), unsafe (B*n, C), overridden
-    (B*n,), terminate (B,) and applied (B*n, 2).  col_index / cross_index: the column of I_col /
-    I_cross among the categories, or -1 when the shield does not use that metric.
+    """observations (B, n, D), proposed (B, n, 2), C-contiguous float64 ->
+    values (B, n, C), unsafe (B, n, C), overridden (B, n), terminate (B,), applied (B, n, 2).
+    col_index / cross_index: the column of I_col / I_cross among the categories, or -1 when the
+    shield does not use that metric.  (Outputs are allocated here: it saves Python overhead.)
 
     Loops run over agents innermost, one ray or neighbour at a time, so that LLVM vectorizes
     them (1.7x faster than agent-by-agent); each element is the same expression, in the same
     order, as in the per-agent kernels, so the results are bitwise theirs.
     """
-    count = rows.shape[0]
-    agents = count // terminate.shape[0]
+    batch, agents = observations.shape[0], observations.shape[1]
+    count = batch * agents
+    categories = thresholds.shape[0]
+    rows = observations.reshape(count, observations.shape[2])
+    actions = proposed.reshape(count, 2)
+    values = np.empty((count, categories))
+    unsafe = np.empty((count, categories), dtype=np.bool_)
+    overridden = np.empty(count, dtype=np.bool_)
+    terminate = np.empty(batch, dtype=np.bool_)
+    applied = np.empty((count, 2))
     mx = np.empty(count)
     my = np.empty(count)
     for r in range(count):
@@ -88,3 +96,10 @@ def builtin_shield(
                 )  # fmt: skip
                 applied[r, 0] = ax
                 applied[r, 1] = ay
+    return (
+        values.reshape(batch, agents, categories),
+        unsafe.reshape(batch, agents, categories),
+        overridden.reshape(batch, agents),
+        terminate,
+        applied.reshape(batch, agents, 2),
+    )
