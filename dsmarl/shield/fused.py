@@ -51,41 +51,48 @@ def builtin_shield(
         mx[r], my[r] = row_move(
             rows, actions, r, vel, dt, damping, sensitivity, mass, max_speed, low, high
         )
-    col = np.full(count, np.inf)
+    col = np.full(count, np.inf) if col_index >= 0 else np.empty(0)
     if col_index >= 0:
         for k in range(directions.shape[0]):
             ux = directions[k, 0]
             uy = directions[k, 1]
             for r in range(count):
                 col[r] = min(col[r], ray_term(rows[r, ray_start + k], ux, uy, mx[r], my[r]))
-    cross = np.full(count, np.inf)
+    cross = np.full(count, np.inf) if cross_index >= 0 else np.empty(0)
     if cross_index >= 0:
         for j in range(n_others):
             x = others_start + 2 * j
             for r in range(count):
                 cross[r] = min(cross[r], agent_term(rows[r, x], rows[r, x + 1], mx[r], my[r]))
+    # Verdicts. Bitwise | and & rather than `or` / `and`: no data-dependent branches.
     intervene = mode == MODE_INTERVENE
+    flagged = np.zeros(count, dtype=np.bool_)
+    if col_index >= 0:
+        th_col = thresholds[col_index]
+        for r in range(count):
+            values[r, col_index] = col[r]
+            flag = col[r] <= th_col
+            unsafe[r, col_index] = flag
+            flagged[r] = flag
+    if cross_index >= 0:
+        th_cross = thresholds[cross_index]
+        for r in range(count):
+            values[r, cross_index] = cross[r]
+            flag = cross[r] <= th_cross
+            unsafe[r, cross_index] = flag
+            flagged[r] = flagged[r] | flag
     any_override = False
-    for b in range(terminate.shape[0]):
+    for r in range(count):
+        overridden[r] = flagged[r] & intervene
+        any_override = any_override | overridden[r]
+        applied[r, 0] = actions[r, 0]
+        applied[r, 1] = actions[r, 1]
+    terminate_mode = mode == MODE_TERMINATE
+    for b in range(batch):
         any_unsafe = False
         for r in range(b * agents, (b + 1) * agents):
-            agent_unsafe = False
-            if col_index >= 0:
-                values[r, col_index] = col[r]
-                flag = col[r] <= thresholds[col_index]
-                unsafe[r, col_index] = flag
-                agent_unsafe = flag
-            if cross_index >= 0:
-                values[r, cross_index] = cross[r]
-                flag = cross[r] <= thresholds[cross_index]
-                unsafe[r, cross_index] = flag
-                agent_unsafe = agent_unsafe or flag
-            any_unsafe = any_unsafe or agent_unsafe
-            overridden[r] = intervene and agent_unsafe
-            applied[r, 0] = actions[r, 0]
-            applied[r, 1] = actions[r, 1]
-        terminate[b] = mode == MODE_TERMINATE and any_unsafe
-        any_override = any_override or (intervene and any_unsafe)
+            any_unsafe = any_unsafe | flagged[r]
+        terminate[b] = any_unsafe & terminate_mode
     # The backup, only for the agents it overrides.
     if any_override:
         for r in range(count):

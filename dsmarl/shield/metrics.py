@@ -66,11 +66,10 @@ def displacement_kernel(vx, vy, ax, ay, dt, damping, sensitivity, mass, max_spee
     nvx = keep * vx + ax * gain
     nvy = keep * vy + ay * gain
     speed2 = nvx * nvx + nvy * nvy
-    if speed2 > max_speed * max_speed:
-        scale = max_speed / math.sqrt(speed2)
-        nvx *= scale
-        nvy *= scale
-    return nvx * dt, nvy * dt
+    # A select, not a branch (whether the speed clips is unpredictable, and a select lets the
+    # batch loops vectorize); multiplying by 1.0 changes no bit.
+    scale = max_speed / math.sqrt(speed2) if speed2 > max_speed * max_speed else 1.0
+    return nvx * scale * dt, nvy * scale * dt
 
 
 # The per-agent kernels read agent r's numbers from row r of a 2-D array (the (B*n, D)
