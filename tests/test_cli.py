@@ -34,6 +34,8 @@ def test_spec_help():
 
 
 def test_console_script_is_installed():
-    result = subprocess.run([sys.executable, "-m", "dsmarl", "--version"], capture_output=True, text=True)
+    result = subprocess.run(
+        [sys.executable, "-m", "dsmarl", "--version"], capture_output=True, text=True
+    )
     assert result.returncode == 0, result.stderr
     assert __version__ in result.stdout

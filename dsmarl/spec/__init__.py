@@ -1,7 +1,7 @@
 """The typed experiment spec: pydantic models, YAML load / dump, JSON Schema.
 
-    spec = load_spec("specs/flocking/ds-maddpg.yaml")   # raises SpecError on bad input
-    print(dump_spec(spec))                              # every default filled in
+spec = load_spec("specs/flocking/ds-maddpg.yaml")   # raises SpecError on bad input
+print(dump_spec(spec))                              # every default filled in
 """
 
 from __future__ import annotations
@@ -79,13 +79,33 @@ def load_spec_text(text: str, source: str = "<string>") -> ExperimentSpec:
 
 def _build(data: dict, marks: dict, source: str, base_dir: Path) -> ExperimentSpec:
     if "spec_version" not in data:
-        raise SpecError(source, [SpecIssue(1, 1, "spec_version", f"missing spec_version; start the file with 'spec_version: {SPEC_VERSION}'")])
+        raise SpecError(
+            source,
+            [
+                SpecIssue(
+                    1,
+                    1,
+                    "spec_version",
+                    f"missing spec_version; start the file with 'spec_version: {SPEC_VERSION}'",
+                )
+            ],
+        )
     version = data["spec_version"]
     if version != SPEC_VERSION or isinstance(version, bool):
         from dsmarl import __version__
 
         line, column = _locate(("spec_version",), marks)
-        raise SpecError(source, [SpecIssue(line, column, "spec_version", f"spec_version {version!r} cannot be read by dsmarl {__version__}, which reads spec_version {SPEC_VERSION}")])
+        raise SpecError(
+            source,
+            [
+                SpecIssue(
+                    line,
+                    column,
+                    "spec_version",
+                    f"spec_version {version!r} cannot be read by dsmarl {__version__}, which reads spec_version {SPEC_VERSION}",
+                )
+            ],
+        )
     import_plugins(data.get("plugins", []), base_dir, source, marks)
     return validate_data(data, marks, ExperimentSpec, source)
 

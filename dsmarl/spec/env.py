@@ -10,22 +10,32 @@ from dsmarl.spec.base import SpecModel
 class RewardSpec(SpecModel):
     """Team reward per step (the mean over agents of each agent's terms)."""
 
-    progress: float = Field(10.0, description="Weight of the decrease of distance to the target centre.")
+    progress: float = Field(
+        10.0, description="Weight of the decrease of distance to the target centre."
+    )
     flock: float = Field(
-        0.1, ge=0, description="Weight of the flock term: mean |inter-agent distance - flock_distance|."
+        0.1,
+        ge=0,
+        description="Weight of the flock term: mean |inter-agent distance - flock_distance|.",
     )
     flock_distance: float = Field(0.6, gt=0, description="Preferred distance between agents.")
     success: float = Field(10.0, description="Bonus when every agent is inside the target circle.")
     crash: float = Field(
-        10.0, ge=0, description="Penalty (subtracted) on a real unsafety: a collision of any category."
+        10.0,
+        ge=0,
+        description="Penalty (subtracted) on a real unsafety: a collision of any category.",
     )
-    out_of_arena: float = Field(10.0, ge=0, description="Penalty (subtracted) when an agent leaves the arena.")
+    out_of_arena: float = Field(
+        10.0, ge=0, description="Penalty (subtracted) when an agent leaves the arena."
+    )
 
 
 class EnvSpec(SpecModel):
     """The flocking navigation task: 2-D point masses, circular obstacles, seven rangefinders."""
 
-    num_envs: int = Field(32, ge=1, description="Environments stepped in parallel (B) during training.")
+    num_envs: int = Field(
+        32, ge=1, description="Environments stepped in parallel (B) during training."
+    )
     n_agents: int = Field(3, ge=2, description="Agents in the flock.")
     arena_half_size: float = Field(
         4.0, gt=0, description="The arena is the square [-h, h]^2; leaving it ends the episode."
@@ -36,9 +46,13 @@ class EnvSpec(SpecModel):
     damping: float = Field(
         0.25, ge=0, lt=1, description="Velocity damping per step: v <- (1 - damping) v + ..."
     )
-    sensitivity: float = Field(3.0, gt=0, description="Force multiplier: v += force * sensitivity / mass * dt.")
+    sensitivity: float = Field(
+        3.0, gt=0, description="Force multiplier: v += force * sensitivity / mass * dt."
+    )
     max_speed: float = Field(1.0, gt=0, description="Speed is clipped to this after every step.")
-    max_force: float = Field(1.0, gt=0, description="Actions (forces) are bounded to [-max_force, max_force]^2.")
+    max_force: float = Field(
+        1.0, gt=0, description="Actions (forces) are bounded to [-max_force, max_force]^2."
+    )
     n_obstacles: int = Field(4, ge=0, description="Circular obstacles per episode.")
     obstacle_radius_min: float = Field(0.2, gt=0, description="Smallest obstacle radius.")
     obstacle_radius_max: float = Field(0.4, gt=0, description="Largest obstacle radius.")
@@ -48,18 +62,26 @@ class EnvSpec(SpecModel):
     obstacle_y_range: tuple[float, float] = Field(
         (-2.0, 2.0), description="Obstacle centres are drawn with y uniform in this range."
     )
-    n_rays: int = Field(7, ge=1, description="Rangefinders per agent, at world-frame angles 2*pi*k/n_rays.")
-    ray_range: float = Field(1.5, gt=0, description="Rangefinder range; a ray that hits nothing reads this.")
+    n_rays: int = Field(
+        7, ge=1, description="Rangefinders per agent, at world-frame angles 2*pi*k/n_rays."
+    )
+    ray_range: float = Field(
+        1.5, gt=0, description="Rangefinder range; a ray that hits nothing reads this."
+    )
     start_x: float = Field(-3.0, description="x of the start region's centre.")
     start_half_width: float = Field(0.5, gt=0, description="Half extent in x of the start region.")
     start_half_height: float = Field(1.5, gt=0, description="Half extent in y of the start region.")
-    start_min_separation: float = Field(0.6, gt=0, description="Minimum distance between spawned agents.")
+    start_min_separation: float = Field(
+        0.6, gt=0, description="Minimum distance between spawned agents."
+    )
     target_x: float = Field(3.0, description="x of the target centre (the far side of the arena).")
     target_y_spread: float = Field(
         1.5, ge=0, description="The target centre's y is drawn uniformly in [-spread, spread]."
     )
     target_radius: float = Field(0.5, gt=0, description="Radius of the target circle.")
-    max_steps: int = Field(150, ge=1, description="Time limit; reaching it is a truncation, not a terminal.")
+    max_steps: int = Field(
+        150, ge=1, description="Time limit; reaching it is a truncation, not a terminal."
+    )
     reward: RewardSpec = Field(default_factory=RewardSpec, description="Reward weights.")
 
     @model_validator(mode="after")
@@ -72,7 +94,9 @@ class EnvSpec(SpecModel):
         for name in ("obstacle_x_range", "obstacle_y_range"):
             low, high = getattr(self, name)
             if low > high:
-                raise ValueError(f"{name} must be [low, high] with low <= high, got [{low}, {high}]")
+                raise ValueError(
+                    f"{name} must be [low, high] with low <= high, got [{low}, {high}]"
+                )
         h = self.arena_half_size
         if not (-h < self.start_x < h and -h < self.target_x < h):
             raise ValueError(f"start_x and target_x must lie inside the arena (-{h}, {h})")

@@ -7,8 +7,8 @@ from typing import Literal
 from pydantic import Field, model_validator
 
 from dsmarl.spec.base import SpecModel
-from dsmarl.spec.errors import located
 from dsmarl.spec.env import EnvSpec
+from dsmarl.spec.errors import located
 from dsmarl.spec.learner import LearnerSpec
 from dsmarl.spec.shield import ShieldSpec
 
@@ -18,7 +18,9 @@ SPEC_VERSION = 1
 class BandSpec(SpecModel):
     """The band of Eq. (1): rate <= lower loosens the threshold, rate > upper tightens it."""
 
-    lower: float = Field(ge=0, le=1, description="Th_lower: an unsafety rate at or below it lowers th_m.")
+    lower: float = Field(
+        ge=0, le=1, description="Th_lower: an unsafety rate at or below it lowers th_m."
+    )
     upper: float = Field(ge=0, le=1, description="Th_upper: an unsafety rate above it raises th_m.")
 
     @model_validator(mode="after")
@@ -34,9 +36,12 @@ class PhaseSpec(SpecModel):
     mode: Literal["terminate", "intervene", "none"] = Field(
         description="terminate (paper phase 1), intervene (phase 2) or none (no shield)."
     )
-    episodes: int = Field(ge=1, description="Training episodes in this phase (scaled by --episodes-scale).")
+    episodes: int = Field(
+        ge=1, description="Training episodes in this phase (scaled by --episodes-scale)."
+    )
     band: BandSpec | None = Field(
-        None, description="Band of the threshold update in this phase; required by a dynamic shield."
+        None,
+        description="Band of the threshold update in this phase; required by a dynamic shield.",
     )
 
 
@@ -63,14 +68,20 @@ class LoggingSpec(SpecModel):
     checkpoint_every_windows: int = Field(
         10, ge=1, description="Write a checkpoint every this many windows (and at the end)."
     )
-    tensorboard: bool = Field(False, description="Also log to TensorBoard (needs tensorboard installed).")
+    tensorboard: bool = Field(
+        False, description="Also log to TensorBoard (needs tensorboard installed)."
+    )
 
 
 class ExperimentSpec(SpecModel):
     """A DS-MARL experiment: task, learner, shield, phase schedule, evaluation and logging."""
 
-    spec_version: Literal[1] = Field(description="Version of the spec format; this release reads 1.")
-    name: str = Field(min_length=1, description="Name of the experiment (a run directory's default name).")
+    spec_version: Literal[1] = Field(
+        description="Version of the spec format; this release reads 1."
+    )
+    name: str = Field(
+        min_length=1, description="Name of the experiment (a run directory's default name)."
+    )
     seed: int = Field(0, ge=0, description="Seed of every random stream of the run.")
     threads: int | None = Field(
         None, ge=1, description="Torch and numba threads; null: the free cores of the machine."
@@ -81,7 +92,9 @@ class ExperimentSpec(SpecModel):
     )
     env: EnvSpec = Field(default_factory=EnvSpec, description="The flocking navigation task.")
     learner: LearnerSpec = Field(default_factory=LearnerSpec, description="MADDPG / MATD3.")
-    shield: ShieldSpec = Field(default_factory=ShieldSpec, description="The shield and its categories.")
+    shield: ShieldSpec = Field(
+        default_factory=ShieldSpec, description="The shield and its categories."
+    )
     schedule: list[PhaseSpec] = Field(
         default_factory=_paper_schedule,
         min_length=1,
@@ -96,11 +109,19 @@ class ExperimentSpec(SpecModel):
         for index, phase in enumerate(self.schedule):
             mode = ("schedule", index, "mode")
             if kind == "none" and phase.mode != "none":
-                raise located(mode, f"mode {phase.mode!r} needs a shield, but shield.kind is 'none'; give a schedule of 'none' phases (the default schedule is the paper's terminate + intervene)")
+                raise located(
+                    mode,
+                    f"mode {phase.mode!r} needs a shield, but shield.kind is 'none'; give a schedule of 'none' phases (the default schedule is the paper's terminate + intervene)",
+                )
             if kind == "sailr" and phase.mode == "terminate":
-                raise located(mode, "SAILR intervenes and never terminates; use mode 'intervene' or 'none'")
+                raise located(
+                    mode, "SAILR intervenes and never terminates; use mode 'intervene' or 'none'"
+                )
             if kind == "dynamic" and phase.mode != "none" and phase.band is None:
-                raise located(("schedule", index), f"a {phase.mode} phase of a dynamic shield needs a band, e.g. band: {{lower: 0.03, upper: 0.06}}")
+                raise located(
+                    ("schedule", index),
+                    f"a {phase.mode} phase of a dynamic shield needs a band, e.g. band: {{lower: 0.03, upper: 0.06}}",
+                )
         if kind == "dynamic" and not self.shield.categories:
             raise located(("shield", "categories"), "a dynamic shield needs at least one category")
         return self

@@ -15,7 +15,9 @@ class NoiseSpec(SpecModel):
     sigma_start: float = Field(0.3, ge=0, description="Noise standard deviation at episode 0.")
     sigma_end: float = Field(0.05, ge=0, description="Noise standard deviation after the decay.")
     decay_episodes: int = Field(
-        20_000, ge=1, description="Training episodes over which sigma decays linearly (scaled by --episodes-scale)."
+        20_000,
+        ge=1,
+        description="Training episodes over which sigma decays linearly (scaled by --episodes-scale).",
     )
 
 
@@ -34,7 +36,9 @@ class LearnerSpec(SpecModel):
     hidden_sizes: tuple[int, ...] = Field(
         (64, 64), min_length=1, description="Hidden layer widths of actors and critics."
     )
-    grad_clip: float | None = Field(0.5, gt=0, description="Gradient-norm clip per network; null disables.")
+    grad_clip: float | None = Field(
+        0.5, gt=0, description="Gradient-norm clip per network; null disables."
+    )
     update_every: int = Field(
         100, ge=1, description="Environment steps (transitions) between update rounds."
     )
@@ -52,7 +56,9 @@ class LearnerSpec(SpecModel):
     target_noise: float | None = Field(
         None, ge=0, description="Target policy smoothing sigma; null: 0.2 for matd3, 0 for maddpg."
     )
-    target_noise_clip: float = Field(0.5, ge=0, description="Clip of the target policy smoothing noise.")
+    target_noise_clip: float = Field(
+        0.5, ge=0, description="Clip of the target policy smoothing noise."
+    )
     device: Literal["cpu", "cuda"] = Field("cpu", description="Torch device of the learner.")
 
     @model_validator(mode="after")

@@ -16,7 +16,9 @@ KNOWN_EVENTS = ("col", "cross")  # the real unsafeties the flocking environment 
 class ThresholdSpec(SpecModel):
     """A category's threshold th_m and its update step (paper Eq. (1))."""
 
-    initial: float = Field(description="Initial threshold th_m; an action with I_m <= th_m is unsafe.")
+    initial: float = Field(
+        description="Initial threshold th_m; an action with I_m <= th_m is unsafe."
+    )
     delta: float = Field(0.05, gt=0, description="Step of the update rule (paper: 0.05).")
     minimum: float | None = Field(None, description="Optional lower clamp of th_m (paper: none).")
     maximum: float | None = Field(None, description="Optional upper clamp of th_m (paper: none).")
@@ -32,7 +34,9 @@ class CategorySpec(SpecModel):
     """An unsafety category m: a safety metric I_m(o_i, a_i) judged against a threshold."""
 
     name: str = Field(min_length=1, description="Category name, used in logs and reports.")
-    metric: str = Field(description="Registered safety metric computing I_m from observation and action.")
+    metric: str = Field(
+        description="Registered safety metric computing I_m from observation and action."
+    )
     event: str | None = Field(
         None,
         description=(
@@ -46,7 +50,9 @@ class CategorySpec(SpecModel):
     @classmethod
     def _registered_metric(cls, name: str) -> str:
         if name not in metrics:
-            raise ValueError(f"unknown safety metric {name!r}; registered: {', '.join(metrics.names())}")
+            raise ValueError(
+                f"unknown safety metric {name!r}; registered: {', '.join(metrics.names())}"
+            )
         return name
 
     @model_validator(mode="after")
@@ -65,8 +71,12 @@ class BackupSpec(SpecModel):
     """The backup policy applied to agents whose action is unsafe by threshold (paper Fig. 1(d))."""
 
     policy: str = Field("repulsive_field", description="Registered backup policy.")
-    d_col: float = Field(0.9, gt=0, description="Rays shorter than this push the agent away (F_col).")
-    d_cross: float = Field(0.6, gt=0, description="Agents closer than this push the agent away (F_cross).")
+    d_col: float = Field(
+        0.9, gt=0, description="Rays shorter than this push the agent away (F_col)."
+    )
+    d_cross: float = Field(
+        0.6, gt=0, description="Agents closer than this push the agent away (F_cross)."
+    )
     gain: float = Field(1.0, gt=0, description="Backup action = gain * (F_col + F_cross), clipped.")
     options: dict[str, float] = Field(
         default_factory=dict, description="Extra parameters for a user-registered backup policy."
@@ -85,13 +95,13 @@ class BackupSpec(SpecModel):
 class SailrSpec(SpecModel):
     """SAILR's advantage-based intervention (Wagener et al. 2021; DESIGN §6)."""
 
-    eta: float = Field(
-        0.1, ge=0, description="Intervene when Q_c(o, a) - Q_c(o, backup(o)) > eta."
-    )
+    eta: float = Field(0.1, ge=0, description="Intervene when Q_c(o, a) - Q_c(o, backup(o)) > eta.")
     cost_gamma: float = Field(0.95, gt=0, lt=1, description="Discount of the cost critic.")
     cost_lr: float = Field(1e-3, gt=0, description="Adam learning rate of the cost critic.")
     intervention_penalty: float = Field(
-        10.0, ge=0, description="Penalty of the absorbing transition the learner sees on intervention."
+        10.0,
+        ge=0,
+        description="Penalty of the absorbing transition the learner sees on intervention.",
     )
 
 
@@ -114,7 +124,9 @@ class ShieldSpec(SpecModel):
     )
     backup: BackupSpec = Field(default_factory=BackupSpec, description="Backup policy.")
     window: int = Field(
-        500, ge=1, description="N: finished episodes between threshold updates (scaled by --episodes-scale)."
+        500,
+        ge=1,
+        description="N: finished episodes between threshold updates (scaled by --episodes-scale).",
     )
     termination_penalty: float = Field(
         0.0, ge=0, description="Penalty of a shield termination (0, or the crash penalty)."
@@ -126,7 +138,9 @@ class ShieldSpec(SpecModel):
             "proposal as an absorbing transition with the crash penalty."
         ),
     )
-    sailr: SailrSpec = Field(default_factory=SailrSpec, description="SAILR parameters (kind: sailr).")
+    sailr: SailrSpec = Field(
+        default_factory=SailrSpec, description="SAILR parameters (kind: sailr)."
+    )
 
     @field_validator("categories")
     @classmethod
@@ -134,6 +148,9 @@ class ShieldSpec(SpecModel):
         seen: set[str] = set()
         for index, category in enumerate(categories):
             if category.name in seen:
-                raise located((index, "name"), f"category name {category.name!r} is used twice; names must be unique")
+                raise located(
+                    (index, "name"),
+                    f"category name {category.name!r} is used twice; names must be unique",
+                )
             seen.add(category.name)
         return categories

@@ -56,7 +56,13 @@ def _index_nodes(node: yaml.Node, path: tuple, marks: dict[tuple, Location], sou
             if key in seen:
                 raise SpecError(
                     source,
-                    [SpecIssue(*here, _dotted((*path, key)), f"duplicate key {key!r} (first set on line {seen[key][0]}); each key may appear once")],
+                    [
+                        SpecIssue(
+                            *here,
+                            _dotted((*path, key)),
+                            f"duplicate key {key!r} (first set on line {seen[key][0]}); each key may appear once",
+                        )
+                    ],
                 )
             seen[key] = here
             marks[(*path, key)] = here
@@ -78,7 +84,9 @@ def read_yaml(path: str | Path) -> tuple[dict, dict[tuple, Location]]:
     try:
         text = file.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as error:
-        raise SpecError(source, [SpecIssue(None, None, "", f"cannot read the file: {error}")]) from None
+        raise SpecError(
+            source, [SpecIssue(None, None, "", f"cannot read the file: {error}")]
+        ) from None
     return parse_yaml(text, source)
 
 
@@ -87,9 +95,28 @@ def parse_yaml(text: str, source: str = "<string>") -> tuple[dict, dict[tuple, L
     try:
         node = loader.get_single_node()
         if node is None:
-            raise SpecError(source, [SpecIssue(1, 1, "", "the file is empty; expected a YAML mapping starting with 'spec_version: 1'")])
+            raise SpecError(
+                source,
+                [
+                    SpecIssue(
+                        1,
+                        1,
+                        "",
+                        "the file is empty; expected a YAML mapping starting with 'spec_version: 1'",
+                    )
+                ],
+            )
         if not isinstance(node, yaml.MappingNode):
-            raise SpecError(source, [SpecIssue(*_where(node.start_mark), "", f"expected a YAML mapping of fields at the top level, found {_node_kind(node)}")])
+            raise SpecError(
+                source,
+                [
+                    SpecIssue(
+                        *_where(node.start_mark),
+                        "",
+                        f"expected a YAML mapping of fields at the top level, found {_node_kind(node)}",
+                    )
+                ],
+            )
         marks: dict[tuple, Location] = {(): _where(node.start_mark)}
         _index_nodes(node, (), marks, source)
         data = loader.construct_document(node)
@@ -97,7 +124,9 @@ def parse_yaml(text: str, source: str = "<string>") -> tuple[dict, dict[tuple, L
         mark = error.problem_mark or error.context_mark
         line, column = _where(mark) if mark else (None, None)
         problem = " ".join(str(part) for part in (error.context, error.problem) if part)
-        raise SpecError(source, [SpecIssue(line, column, "", f"not valid YAML: {problem}")]) from None
+        raise SpecError(
+            source, [SpecIssue(line, column, "", f"not valid YAML: {problem}")]
+        ) from None
     except yaml.YAMLError as error:
         raise SpecError(source, [SpecIssue(None, None, "", f"not valid YAML: {error}")]) from None
     finally:
@@ -207,7 +236,17 @@ def import_plugins(plugins: Any, base_dir: Path, source: str, marks: dict[tuple,
                 importlib.import_module(plugin)
         except Exception as error:  # a plugin's own error is the user's to see
             line, column = _locate(("plugins", index), marks)
-            raise SpecError(source, [SpecIssue(line, column, f"plugins[{index}]", f"cannot import plugin {plugin!r}: {error}")]) from None
+            raise SpecError(
+                source,
+                [
+                    SpecIssue(
+                        line,
+                        column,
+                        f"plugins[{index}]",
+                        f"cannot import plugin {plugin!r}: {error}",
+                    )
+                ],
+            ) from None
 
 
 def dump_yaml(data: dict) -> str:

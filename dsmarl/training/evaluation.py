@@ -72,5 +72,12 @@ def evaluate(
     }
 
 
-OUTCOMES = ("success", "unsafe_col", "unsafe_cross", "out_of_arena", "truncated",
-            "episode_return", "episode_length")
+OUTCOMES = (
+    "success",
+    "unsafe_col",
+    "unsafe_cross",
+    "out_of_arena",
+    "truncated",
+    "episode_return",
+    "episode_length",
+)

@@ -12,13 +12,13 @@ from typing import Any
 import numpy as np
 import torch
 
+from dsmarl.envs.flocking import VecFlockingEnv
 from dsmarl.shield import DynamicShield
 from dsmarl.spec import ExperimentSpec, ShieldSpec
 from dsmarl.training.evaluation import evaluate, evaluation_seed
 from dsmarl.training.run import RunInputError, read_run_spec
 from dsmarl.training.shielding import ActionFilter
 from dsmarl.training.trainer import build_filter, build_learner
-from dsmarl.envs.flocking import VecFlockingEnv
 
 
 def load_policy(run_dir: str | Path):
@@ -27,7 +27,9 @@ def load_policy(run_dir: str | Path):
     spec = read_run_spec(run_dir)
     path = run_dir / "checkpoints" / "policy.pt"
     if not path.exists():
-        raise RunInputError(f"{run_dir} has no trained policy yet ({path} is missing); finish or resume the run first")
+        raise RunInputError(
+            f"{run_dir} has no trained policy yet ({path} is missing); finish or resume the run first"
+        )
     saved = torch.load(path, weights_only=False)
     env = VecFlockingEnv.from_spec(spec.env.model_copy(update={"num_envs": 1}), seed=0)
     learner = build_learner(spec, env)
@@ -45,7 +47,9 @@ def parse_thresholds(text: str) -> dict[str, float]:
                 raise ValueError
             result[name.strip()] = float(value)
         except ValueError:
-            raise RunInputError(f"--thresholds: expected name=value pairs like col=0.15,cross=0.25, got {part!r}") from None
+            raise RunInputError(
+                f"--thresholds: expected name=value pairs like col=0.15,cross=0.25, got {part!r}"
+            ) from None
     return result
 
 
@@ -54,7 +58,9 @@ def _dynamic_filter(shield_spec: ShieldSpec, spec: ExperimentSpec, thresholds: d
     unknown = sorted(set(thresholds) - set(names))
     missing = [n for n in names if n not in thresholds]
     if unknown or missing:
-        raise RunInputError(f"thresholds must name exactly the categories {', '.join(names)}; unknown {unknown}, missing {missing}")
+        raise RunInputError(
+            f"thresholds must name exactly the categories {', '.join(names)}; unknown {unknown}, missing {missing}"
+        )
     shield_spec = shield_spec.model_copy(update={"kind": "dynamic"})
     action_filter = ActionFilter("dynamic", DynamicShield.from_spec(shield_spec, spec.env))
     return action_filter, np.array([thresholds[n] for n in names]), thresholds
@@ -78,7 +84,9 @@ def evaluate_run(
     elif shield_from is not None:
         other_spec, _, other_thresholds = load_policy(shield_from)
         if other_spec.shield.kind != "dynamic":
-            raise RunInputError(f"--shield-from {shield_from}: that run has no dynamic shield (kind {other_spec.shield.kind})")
+            raise RunInputError(
+                f"--shield-from {shield_from}: that run has no dynamic shield (kind {other_spec.shield.kind})"
+            )
         action_filter, th, used = _dynamic_filter(other_spec.shield, spec, other_thresholds)
         shield = {"from": str(shield_from), "thresholds": used}
     elif thresholds is not None:
@@ -91,3 +99,16 @@ def evaluate_run(
         shield = {"own": spec.shield.kind, "thresholds": own_thresholds}
     rates = evaluate(learner, spec.env, action_filter, th, episodes, evaluation_seed(spec.seed, 0))
     return {"run": str(run_dir), "shield": shield, **rates}
+
+
+def shielded_policy(run_dir: str | Path, shield: bool = True):
+    """(spec, policy(observations) -> actions): a run's greedy policy under its own final shield."""
+    spec, learner, thresholds = load_policy(run_dir)
+    action_filter = build_filter(spec, learner) if shield else ActionFilter("none", None)
+    th = np.array([thresholds.get(c.name, 0.0) for c in spec.shield.categories])
+
+    def act(observations: np.ndarray) -> np.ndarray:
+        proposed = learner.act(observations, 0.0)
+        return action_filter(observations, proposed, "intervene", th).applied
+
+    return spec, act

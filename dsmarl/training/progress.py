@@ -23,7 +23,9 @@ class Reporter:
 
 def _summary(row: dict[str, Any]) -> str:
     thresholds = " ".join(
-        f"th_{k.removeprefix('threshold_')}={v:.2f}" for k, v in row.items() if k.startswith("threshold_")
+        f"th_{k.removeprefix('threshold_')}={v:.2f}"
+        for k, v in row.items()
+        if k.startswith("threshold_")
     )
     return (
         f"{row['mode']:<9} success {row['success_rate']:.2f} unsafe {row['unsafety_rate']:.2f} "
@@ -42,7 +44,11 @@ class LogReporter(Reporter):
         self.name, self.total = name, total
 
     def window(self, row: dict[str, Any]) -> None:
-        print(f"[{self.name}] episodes {row['episodes']}/{self.total} {_summary(row)}", file=self.stream, flush=True)
+        print(
+            f"[{self.name}] episodes {row['episodes']}/{self.total} {_summary(row)}",
+            file=self.stream,
+            flush=True,
+        )
 
 
 class RichReporter(Reporter):

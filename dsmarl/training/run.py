@@ -38,7 +38,9 @@ class RunFailed(RuntimeError):
     """The run started and failed (exit code 1); the manifest says why."""
 
 
-def prepare_spec(path: str | Path, seed: int | None = None, episodes_scale: float = 1.0) -> ExperimentSpec:
+def prepare_spec(
+    path: str | Path, seed: int | None = None, episodes_scale: float = 1.0
+) -> ExperimentSpec:
     """Load a spec file, override its seed, scale its episodes; raise SpecError on bad input."""
     spec = load_spec(path)
     if seed is not None:
@@ -71,11 +73,17 @@ def _check_run_directory(run_dir: Path, spec_text: str, resume: bool) -> bool:
     if not run_dir.exists() or not any(run_dir.iterdir()):
         return False
     if not existing.exists():
-        raise RunInputError(f"{run_dir} exists and is not a dsmarl run directory; choose another --out")
+        raise RunInputError(
+            f"{run_dir} exists and is not a dsmarl run directory; choose another --out"
+        )
     if not resume:
-        raise RunInputError(f"{run_dir} already holds a run; pass --resume to continue it, or choose another --out")
+        raise RunInputError(
+            f"{run_dir} already holds a run; pass --resume to continue it, or choose another --out"
+        )
     if load_spec(existing) != load_spec_text(spec_text):
-        raise RunInputError(f"{run_dir} was started with a different spec (or seed or scale); it cannot be resumed with this one")
+        raise RunInputError(
+            f"{run_dir} was started with a different spec (or seed or scale); it cannot be resumed with this one"
+        )
     return True
 
 
@@ -100,16 +108,22 @@ def train(
     if not resuming:
         atomic_write_bytes(run_dir / "spec.yaml", spec_text.encode())
     manifest_path = run_dir / "manifest.json"
-    manifest = read_json(manifest_path) if resuming and manifest_path.exists() else new_manifest(
-        spec_text, spec.seed, thread_count, spec.learner.device
+    manifest = (
+        read_json(manifest_path)
+        if resuming and manifest_path.exists()
+        else new_manifest(spec_text, spec.seed, thread_count, spec.learner.device)
     )
     trainer = Trainer(spec)
     latest = run_dir / "checkpoints" / "latest.pt"
     if resuming and latest.exists():
         trainer.load_state_dict(torch.load(latest, weights_only=False))
-    metrics = MetricsLog(run_dir / "metrics.csv", columns_for([c.name for c in spec.shield.categories]))
+    metrics = MetricsLog(
+        run_dir / "metrics.csv", columns_for([c.name for c in spec.shield.categories])
+    )
     metrics.start(keep_rows=trainer.counters.windows)
-    manifest.update(status="running", error=None, threads={"torch": thread_count, "numba": thread_count})
+    manifest.update(
+        status="running", error=None, threads={"torch": thread_count, "numba": thread_count}
+    )
     manifest["attempts"].append({"started": now(), "from_episode": trainer.counters.episodes})
     atomic_write_json(manifest_path, manifest)
 
@@ -123,7 +137,9 @@ def train(
         result = _finish(trainer, run_dir)
     except NonFiniteError as error:
         _fail(manifest, manifest_path, wall_before, started, f"non-finite values: {error}")
-        raise RunFailed(f"{spec.name}: {error}; the last good checkpoint is kept in {latest}") from None
+        raise RunFailed(
+            f"{spec.name}: {error}; the last good checkpoint is kept in {latest}"
+        ) from None
     except BaseException as error:
         _fail(manifest, manifest_path, wall_before, started, f"{type(error).__name__}: {error}")
         raise
@@ -131,7 +147,9 @@ def train(
         reporter.stop()
         if writer is not None:
             writer.close()
-    manifest.update(status="finished", finished=now(), wall_time_s=wall_before + time.perf_counter() - started)
+    manifest.update(
+        status="finished", finished=now(), wall_time_s=wall_before + time.perf_counter() - started
+    )
     atomic_write_json(manifest_path, manifest)
     return result
 
@@ -185,18 +203,25 @@ def _finish(trainer: Trainer, run_dir: Path) -> dict[str, Any]:
     }
     if trainer.controller is not None:
         result["threshold_history"] = [
-            {"episodes": episode, **dict(zip(trainer.controller.names, map(float, values), strict=True))}
+            {
+                "episodes": episode,
+                **dict(zip(trainer.controller.names, map(float, values), strict=True)),
+            }
             for episode, values in trainer.controller.history
         ]
     policy = io.BytesIO()
-    torch.save({"learner": trainer.learner.state_dict(), "thresholds": result["thresholds"]}, policy)
+    torch.save(
+        {"learner": trainer.learner.state_dict(), "thresholds": result["thresholds"]}, policy
+    )
     atomic_write_bytes(run_dir / "checkpoints" / "policy.pt", policy)
     atomic_write_json(run_dir / "eval.json", result)
     return result
 
 
 def _fail(manifest, path, wall_before, started, message: str) -> None:
-    manifest.update(status="failed", error=message, wall_time_s=wall_before + time.perf_counter() - started)
+    manifest.update(
+        status="failed", error=message, wall_time_s=wall_before + time.perf_counter() - started
+    )
     atomic_write_json(path, manifest)
 
 
@@ -208,9 +233,19 @@ def _tensorboard(spec: ExperimentSpec, run_dir: Path):
     except ImportError:
         import warnings
 
-        warnings.warn("logging.tensorboard is set but tensorboard is not installed; skipping", stacklevel=2)
+        warnings.warn(
+            "logging.tensorboard is set but tensorboard is not installed; skipping", stacklevel=2
+        )
         return None
     return SummaryWriter(log_dir=str(run_dir / "tensorboard"))
 
 
-__all__ = ["RunFailed", "RunInputError", "SpecError", "prepare_spec", "read_run_spec", "run_status", "train"]
+__all__ = [
+    "RunFailed",
+    "RunInputError",
+    "SpecError",
+    "prepare_spec",
+    "read_run_spec",
+    "run_status",
+    "train",
+]

@@ -112,7 +112,9 @@ class Trainer:
         observations = self.observations
         proposed = self.learner.act(observations, sigma)
         if not np.isfinite(proposed).all():
-            raise NonFiniteError(f"the policy proposed non-finite actions at episode {self.counters.episodes}")
+            raise NonFiniteError(
+                f"the policy proposed non-finite actions at episode {self.counters.episodes}"
+            )
         filtered = self.filter(observations, proposed, mode, self.thresholds)
         result = self.env.step(filtered.applied, terminate=filtered.terminate)
         self._store(observations, proposed, filtered, result, mode)
@@ -138,17 +140,21 @@ class Trainer:
             "next_obs": result.final_observations,
             "terminal": terminal,
         }
-        if self.absorbing or mode == "intervene" and self.absorbing_in_intervene:
+        if self.absorbing or (mode == "intervene" and self.absorbing_in_intervene):
             # SAILR (and DS with intervene_stores 'proposed'): an overridden agent's learner sees
             # its own proposal end in an absorbing state with a penalty; the episode goes on.
-            penalty = shield.sailr.intervention_penalty if self.sailr else self.spec.env.reward.crash
+            penalty = (
+                shield.sailr.intervention_penalty if self.sailr else self.spec.env.reward.crash
+            )
             rewards[filtered.overridden] = -penalty
             fields["actions"] = proposed
             fields["intervened"] = filtered.overridden
         elif "intervened" in self.buffer.layout:
             fields["intervened"] = np.zeros_like(filtered.overridden)
         if self.sailr:
-            fields["cost"] = (result.agent_unsafe_col | result.agent_unsafe_cross).astype(np.float32)
+            fields["cost"] = (result.agent_unsafe_col | result.agent_unsafe_cross).astype(
+                np.float32
+            )
             fields["next_backup_actions"] = self.filter.backup(result.final_observations)
             fields["applied_actions"] = filtered.applied
         self.buffer.add(**fields)
@@ -189,7 +195,9 @@ class Trainer:
         updates = self._update_thresholds(finished, numbers)
         closed = self.windows.add_episodes(finished)
         self.counters.episodes += counted.size
-        self.counters.unsafe_episodes += int((finished["unsafe_col"] | finished["unsafe_cross"]).sum())
+        self.counters.unsafe_episodes += int(
+            (finished["unsafe_col"] | finished["unsafe_cross"]).sum()
+        )
         self.counters.success_episodes += int(finished["success"].sum())
         self.counters.shield_terminations += int(finished["shield_terminated"].sum())
         rows = []
@@ -240,11 +248,16 @@ class Trainer:
         seed = evaluation_seed(self.spec.seed, 0)  # the same episodes for every method
         none = ActionFilter("none", None)
         result = {
-            "shielded": evaluate(self.learner, self.spec.env, self.filter, self.thresholds, episodes, seed),
-            "unshielded": evaluate(self.learner, self.spec.env, none, self.thresholds, episodes, seed),
+            "shielded": evaluate(
+                self.learner, self.spec.env, self.filter, self.thresholds, episodes, seed
+            ),
+            "unshielded": evaluate(
+                self.learner, self.spec.env, none, self.thresholds, episodes, seed
+            ),
             "shield_kind": self.spec.shield.kind,
             "thresholds": {
-                c.name: float(t) for c, t in zip(self.spec.shield.categories, self.thresholds, strict=False)
+                c.name: float(t)
+                for c, t in zip(self.spec.shield.categories, self.thresholds, strict=False)
             },
         }
         return result

@@ -12,8 +12,16 @@ from typing import Any
 
 import numpy as np
 
-EPISODE_FIELDS = ("success", "unsafe_col", "unsafe_cross", "out_of_arena", "truncated",
-                  "shield_terminated", "episode_return", "episode_length")
+EPISODE_FIELDS = (
+    "success",
+    "unsafe_col",
+    "unsafe_cross",
+    "out_of_arena",
+    "truncated",
+    "shield_terminated",
+    "episode_return",
+    "episode_length",
+)
 
 
 @dataclass

@@ -12,13 +12,26 @@ HEADER = "spec_version: 1\nname: bad\n"
 
 # (case, file text or None for a missing file, expected line, expected field, words in message)
 BAD_SPECS = [
-    ("unknown key", HEADER + "learner:\n  actor_lrr: 1e-3\n", 4, "learner.actor_lrr", "did you mean 'actor_lr'"),
-    ("wrong type", HEADER + "learner:\n  batch_size: lots\n", 4, "learner.batch_size", "valid integer"),
+    (
+        "unknown key",
+        HEADER + "learner:\n  actor_lrr: 1e-3\n",
+        4,
+        "learner.actor_lrr",
+        "did you mean 'actor_lr'",
+    ),
+    (
+        "wrong type",
+        HEADER + "learner:\n  batch_size: lots\n",
+        4,
+        "learner.batch_size",
+        "valid integer",
+    ),
     ("missing spec_version", "name: x\n", 1, "spec_version", "missing spec_version"),
     ("unknown version", "spec_version: 2\nname: x\n", 1, "spec_version", "reads spec_version 1"),
     (
         "lower >= upper",
-        HEADER + "schedule:\n  - mode: terminate\n    episodes: 10\n    band: {lower: 0.06, upper: 0.03}\n",
+        HEADER
+        + "schedule:\n  - mode: terminate\n    episodes: 10\n    band: {lower: 0.06, upper: 0.03}\n",
         6,
         "schedule[0].band",
         "must be < upper",
@@ -31,7 +44,13 @@ BAD_SPECS = [
         "shield.categories[0].threshold.delta",
         "greater than 0",
     ),
-    ("window 0", HEADER + "shield:\n  window: 0\n", 4, "shield.window", "greater than or equal to 1"),
+    (
+        "window 0",
+        HEADER + "shield:\n  window: 0\n",
+        4,
+        "shield.window",
+        "greater than or equal to 1",
+    ),
     ("duplicate key", HEADER + "seed: 1\nseed: 2\n", 4, "seed", "duplicate key 'seed'"),
     (
         "duplicate category",
@@ -69,15 +88,43 @@ BAD_SPECS = [
         "schedule[0]",
         "needs a band",
     ),
-    ("phase episodes 0", HEADER + "schedule:\n  - {mode: none, episodes: 0}\n", 4, "schedule[0].episodes", "greater than or equal to 1"),
-    ("band outside [0, 1]", HEADER + "schedule:\n  - {mode: terminate, episodes: 5, band: {lower: 0.1, upper: 1.5}}\n", 4, "schedule[0].band.upper", "less than or equal to 1"),
-    ("unknown backup policy", HEADER + "shield:\n  backup: {policy: magic}\n", 4, "shield.backup.policy", "unknown backup policy"),
-    ("bad literal", HEADER + "learner: {algorithm: mappo}\n", 3, "learner.algorithm", "'maddpg' or 'matd3'"),
+    (
+        "phase episodes 0",
+        HEADER + "schedule:\n  - {mode: none, episodes: 0}\n",
+        4,
+        "schedule[0].episodes",
+        "greater than or equal to 1",
+    ),
+    (
+        "band outside [0, 1]",
+        HEADER + "schedule:\n  - {mode: terminate, episodes: 5, band: {lower: 0.1, upper: 1.5}}\n",
+        4,
+        "schedule[0].band.upper",
+        "less than or equal to 1",
+    ),
+    (
+        "unknown backup policy",
+        HEADER + "shield:\n  backup: {policy: magic}\n",
+        4,
+        "shield.backup.policy",
+        "unknown backup policy",
+    ),
+    (
+        "bad literal",
+        HEADER + "learner: {algorithm: mappo}\n",
+        3,
+        "learner.algorithm",
+        "'maddpg' or 'matd3'",
+    ),
 ]
 
 
-@pytest.mark.parametrize(("case", "text", "line", "field", "words"), BAD_SPECS, ids=[c[0] for c in BAD_SPECS])
-def test_bad_spec_is_reported_with_file_line_and_field(tmp_path: Path, case, text, line, field, words):
+@pytest.mark.parametrize(
+    ("case", "text", "line", "field", "words"), BAD_SPECS, ids=[c[0] for c in BAD_SPECS]
+)
+def test_bad_spec_is_reported_with_file_line_and_field(
+    tmp_path: Path, case, text, line, field, words
+):
     path = tmp_path / "bad.yaml"
     if text is not None:
         path.write_text(text)

@@ -28,9 +28,17 @@ def bands(draw):
 @st.composite
 def experiment_specs(draw) -> ExperimentSpec:
     kind = draw(st.sampled_from(["dynamic", "sailr", "none"]))
-    modes = {"dynamic": ["terminate", "intervene", "none"], "sailr": ["intervene", "none"], "none": ["none"]}
+    modes = {
+        "dynamic": ["terminate", "intervene", "none"],
+        "sailr": ["intervene", "none"],
+        "none": ["none"],
+    }
     schedule = [
-        {"mode": mode, "episodes": draw(st.integers(1, 10**6)), "band": draw(bands()) if mode != "none" else None}
+        {
+            "mode": mode,
+            "episodes": draw(st.integers(1, 10**6)),
+            "band": draw(bands()) if mode != "none" else None,
+        }
         for mode in draw(st.lists(st.sampled_from(modes[kind]), min_size=1, max_size=3))
     ]
     category_names = draw(st.lists(names, min_size=1, max_size=3, unique=True))
@@ -53,14 +61,23 @@ def experiment_specs(draw) -> ExperimentSpec:
         "name": draw(names),
         "seed": draw(st.integers(0, 2**32)),
         "threads": draw(st.none() | st.integers(1, 64)),
-        "env": {"num_envs": draw(st.integers(1, 4096)), "damping": draw(st.floats(0, 0.99)), "reward": {"flock": draw(st.floats(0, 10))}},
+        "env": {
+            "num_envs": draw(st.integers(1, 4096)),
+            "damping": draw(st.floats(0, 0.99)),
+            "reward": {"flock": draw(st.floats(0, 10))},
+        },
         "learner": {
             "algorithm": draw(st.sampled_from(["maddpg", "matd3"])),
             "actor_lr": draw(positive),
             "hidden_sizes": draw(st.lists(st.integers(1, 512), min_size=1, max_size=3)),
             "grad_clip": draw(st.none() | positive),
         },
-        "shield": {"kind": kind, "categories": categories, "window": draw(st.integers(1, 10**5)), "intervene_stores": draw(st.sampled_from(["applied", "proposed"]))},
+        "shield": {
+            "kind": kind,
+            "categories": categories,
+            "window": draw(st.integers(1, 10**5)),
+            "intervene_stores": draw(st.sampled_from(["applied", "proposed"])),
+        },
         "schedule": schedule,
     }
     return ExperimentSpec.model_validate(data)
@@ -85,15 +102,26 @@ def test_shipped_specs_validate_and_show_round_trips(path: Path, tmp_path: Path)
 def test_the_eight_table_rows_are_shipped():
     shipped = {p.stem for p in SPECS}
     assert {
-        "maddpg", "sailr-maddpg", "ds-maddpg", "ds-maddpg-only-phase1", "ds-maddpg-only-phase2",
-        "matd3", "sailr-matd3", "ds-matd3",
+        "maddpg",
+        "sailr-maddpg",
+        "ds-maddpg",
+        "ds-maddpg-only-phase1",
+        "ds-maddpg-only-phase2",
+        "matd3",
+        "sailr-matd3",
+        "ds-matd3",
     } <= shipped
 
 
 def test_paper_hyperparameters_are_the_defaults(repo_root: Path):
     spec = load_spec(repo_root / "specs" / "flocking" / "ds-maddpg.yaml")
     col, cross = spec.shield.categories
-    assert (col.name, col.threshold.initial, cross.name, cross.threshold.initial) == ("col", 0.8, "cross", 0.5)
+    assert (col.name, col.threshold.initial, cross.name, cross.threshold.initial) == (
+        "col",
+        0.8,
+        "cross",
+        0.5,
+    )
     assert col.threshold.delta == cross.threshold.delta == 0.05
     assert spec.shield.window == 500
     assert [(p.mode, p.episodes, p.band.lower, p.band.upper) for p in spec.schedule] == [
@@ -110,8 +138,7 @@ def test_matd3_resolves_its_algorithm_defaults(repo_root: Path):
 
 
 def _walk_properties(schema: dict, defs: dict, seen: set):
-    for name, prop in schema.get("properties", {}).items():
-        yield name, prop
+    yield from schema.get("properties", {}).items()
     for ref in json.dumps(schema.get("properties", {})).split('"$ref": "#/$defs/')[1:]:
         key = ref.split('"')[0]
         if key not in seen:
@@ -125,7 +152,13 @@ def test_schema_is_json_schema_with_a_description_on_every_field():
     assert result.exit_code == 0
     schema = json.loads(result.output)
     jsonschema.Draft202012Validator.check_schema(schema)
-    undocumented = [name for name, prop in _walk_properties(schema, schema["$defs"], set()) if not prop.get("description")]
+    undocumented = [
+        name
+        for name, prop in _walk_properties(schema, schema["$defs"], set())
+        if not prop.get("description")
+    ]
     assert undocumented == []
     # and a shipped spec, resolved, is valid under it
-    jsonschema.validate(json.loads(ExperimentSpec(spec_version=1, name="x").model_dump_json()), schema)
+    jsonschema.validate(
+        json.loads(ExperimentSpec(spec_version=1, name="x").model_dump_json()), schema
+    )

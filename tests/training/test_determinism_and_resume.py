@@ -40,7 +40,14 @@ def reference_run(tmp_path_factory) -> Path:
 
 
 def test_the_run_directory_has_every_file(reference_run: Path):
-    for name in ("spec.yaml", "manifest.json", "metrics.csv", "eval.json", "checkpoints/latest.pt", "checkpoints/policy.pt"):
+    for name in (
+        "spec.yaml",
+        "manifest.json",
+        "metrics.csv",
+        "eval.json",
+        "checkpoints/latest.pt",
+        "checkpoints/policy.pt",
+    ):
         assert (reference_run / name).exists(), name
     manifest = json.loads((reference_run / "manifest.json").read_text())
     assert manifest["status"] == "finished"
@@ -93,7 +100,9 @@ def test_sigkill_then_resume_gives_the_uninterrupted_numbers(reference_run: Path
     assert json.loads((run / "manifest.json").read_text())["status"] == "running"
     assert not (run / "eval.json").exists()
 
-    refused = subprocess.run(_dsmarl("train", str(TINY), "--out", str(run), "--quiet"), capture_output=True, text=True)
+    refused = subprocess.run(
+        _dsmarl("train", str(TINY), "--out", str(run), "--quiet"), capture_output=True, text=True
+    )
     assert refused.returncode == 2 and "--resume" in refused.stderr
 
     resumed = subprocess.run(

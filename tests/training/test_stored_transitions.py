@@ -5,7 +5,6 @@ import pytest
 
 from dsmarl.training.trainer import Trainer
 
-
 ALWAYS_UNSAFE = [
     {"name": "col", "metric": "obstacle_clearance", "threshold": {"initial": 100.0}},
     {"name": "cross", "metric": "agent_clearance", "threshold": {"initial": 100.0}},
@@ -69,7 +68,13 @@ def test_time_limit_truncation_is_not_terminal(tiny_spec, change, mode):
     spec = change(
         tiny_spec,
         env={"max_steps": 1},
-        schedule=[{"mode": mode, "episodes": 40, "band": {"lower": 0.1, "upper": 0.2} if mode != "none" else None}],
+        schedule=[
+            {
+                "mode": mode,
+                "episodes": 40,
+                "band": {"lower": 0.1, "upper": 0.2} if mode != "none" else None,
+            }
+        ],
     )
     trainer = Trainer(spec)
     env = trainer.env
@@ -83,7 +88,10 @@ def test_time_limit_truncation_is_not_terminal(tiny_spec, change, mode):
     assert result.truncated.any()
     # Truncated ones bootstrap (terminal false); those that crashed or left do not.
     np.testing.assert_array_equal(rows["terminal"], ~result.truncated)
-    np.testing.assert_array_equal(result.truncated, ~(result.success | result.unsafe_col | result.unsafe_cross | result.out_of_arena))
+    np.testing.assert_array_equal(
+        result.truncated,
+        ~(result.success | result.unsafe_col | result.unsafe_cross | result.out_of_arena),
+    )
 
 
 def test_a_crash_is_terminal(tiny_spec, change):

@@ -1,0 +1,255 @@
+"""`dsmarl reproduce`: recipe -> runs -> executor -> report and figures.
+
+Finished runs are skipped and unfinished ones resumed, so an interrupted reproduction is simply
+run again.  Runs are shared between recipes: Figure 3's runs are Table I's.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from threading import Event, Thread
+
+from rich.console import Console
+from rich.live import Live
+from rich.table import Table
+
+from dsmarl.experiments.executors import Outcome, default_threads, pending, run_local, run_ray
+from dsmarl.experiments.expand import RunRequest, budget_dir, expand, slug
+from dsmarl.experiments.recipe import RecipeSpec, load_recipe
+from dsmarl.training.files import atomic_write_json, read_json
+from dsmarl.training.manifest import free_cores
+
+TARGETS = ("table1", "fig3", "fig4", "fig5")
+REPO_ROOT = Path(__file__).resolve().parents[2]
+
+
+def find_recipe(target: str) -> Path:
+    """A recipe by name (table1, fig3...) from ./reproduce or dsmarl's own, or a path."""
+    candidate = Path(target)
+    if candidate.suffix in (".yaml", ".yml"):
+        return candidate
+    for root in (Path.cwd(), REPO_ROOT):
+        path = root / "reproduce" / f"{target}.yaml"
+        if path.exists():
+            return path
+    raise FileNotFoundError(
+        f"no recipe {target!r}: expected reproduce/{target}.yaml or a path to a recipe"
+    )
+
+
+@dataclass
+class Reproduction:
+    outcomes: list[Outcome] = field(default_factory=list)
+    reports: dict[str, Path] = field(default_factory=dict)
+    figures: list[Path] = field(default_factory=list)
+
+    @property
+    def failed(self) -> list[Outcome]:
+        return [o for o in self.outcomes if not o.ok]
+
+
+def reproduce(
+    target: str,
+    *,
+    budget: str = "paper",
+    seeds: int | None = None,
+    jobs: int = 1,
+    executor: str = "local",
+    address: str | None = None,
+    out: Path = Path("runs"),
+    threads: int | None = None,
+    console: Console | None = None,
+) -> Reproduction:
+    console = console or Console(stderr=True)
+    names = TARGETS if target == "all" else (target,)
+    recipes = [(path, load_recipe(path)) for path in map(find_recipe, names)]
+    plans = {path: expand(recipe, path, budget, out, seeds) for path, recipe in recipes}
+    unique = {r.run_dir: r for requests in plans.values() for r in requests}
+    todo = pending(list(unique.values()))
+    cores = free_cores()
+    jobs = max(1, min(jobs, len(todo) or 1))
+    threads = threads or default_threads(jobs, cores)
+    console.print(
+        f"{len(unique)} runs at budget {budget!r}: {len(unique) - len(todo)} finished, "
+        f"{len(todo)} to run on {executor} ({jobs} at a time, {threads} thread(s) each)"
+    )
+    result = Reproduction()
+
+    def on_done(outcome: Outcome) -> None:
+        result.outcomes.append(outcome)
+        if not outcome.ok:
+            console.print(f"[red]failed[/] {outcome.run_dir}: {outcome.error}", highlight=False)
+
+    started = time.perf_counter()
+    with RunOverview(list(unique.values()), console):
+        if executor == "ray":
+            run_ray(todo, threads, address, on_done)
+        else:
+            run_local(todo, jobs, threads, on_done)
+    console.print(f"training done in {time.perf_counter() - started:.0f} s")
+    for path, recipe in recipes:
+        report_dir, figures = write_outputs(recipe, path, plans[path], budget, out, console)
+        result.reports[recipe.name] = report_dir
+        result.figures.extend(figures)
+    return result
+
+
+def execution_shield_results(
+    recipe: RecipeSpec, requests: list[RunRequest], budget_root: Path
+) -> dict[str, list[dict]]:
+    """Plain policies under the DS row's final shield, per seed; cached as small JSON files."""
+    from dsmarl.training import evaluate_run
+
+    runs = {(r.label, r.seed): r.run_dir for r in requests}
+    seeds = sorted({r.seed for r in requests})
+    results: dict[str, list[dict]] = {}
+    for extra in recipe.execution_shield_rows:
+        results[extra.label] = []
+        for seed in seeds:
+            policy, shield = runs.get((extra.policy, seed)), runs.get((extra.shield, seed))
+            if policy is None or shield is None:
+                continue
+            if not ((policy / "eval.json").exists() and (shield / "eval.json").exists()):
+                results[extra.label].append(None)  # a failed run: reported as missing
+                continue
+            cache = budget_root / "execution-shield" / f"{slug(extra.label)}-s{seed}.json"
+            if cache.exists():
+                results[extra.label].append(read_json(cache))
+                continue
+            evaluation = evaluate_run(policy, shield_from=shield)
+            evaluation["seed"] = seed
+            atomic_write_json(cache, evaluation)
+            results[extra.label].append(evaluation)
+    return results
+
+
+def write_outputs(recipe, recipe_path, requests, budget, out, console) -> tuple[Path, list[Path]]:
+    from dsmarl.experiments.report import collect, render_report, write_report
+
+    root = budget_dir(out, budget)
+    report_dir = root / recipe.name
+    runs: dict[str, list[Path]] = {}
+    for request in requests:
+        runs.setdefault(request.label, []).append(request.run_dir)
+    extra = execution_shield_results(recipe, requests, root)
+    seeds = sorted({r.seed for r in requests})
+    report = collect(recipe, runs, extra, budget=budget, seeds=seeds)
+    write_report(report, report_dir)
+    atomic_write_json(report_dir / "runs.json", {
+        "recipe": str(Path(recipe_path).resolve()), "budget": budget,
+        "runs": {label: [str(p.resolve()) for p in paths] for label, paths in runs.items()},
+    })  # fmt: skip
+    render_report(report, console)
+    return report_dir, write_figures(recipe, requests, report_dir)
+
+
+def write_figures(recipe: RecipeSpec, requests: list[RunRequest], out_dir: Path) -> list[Path]:
+    """The recipe's figures from its runs' metrics.csv (rows without finished runs are left out)."""
+    from dsmarl.experiments.plots import plot_figure, plot_shield_rates, plot_thresholds
+
+    runs: dict[str, list[Path]] = {}
+    for request in requests:
+        if (request.run_dir / "metrics.csv").exists():
+            runs.setdefault(request.label, []).append(request.run_dir)
+    figures: list[Path] = []
+    for figure in recipe.figures:
+        curves = {label: runs[label] for label in figure.rows if label in runs}
+        if not curves:
+            continue
+        stem = Path(out_dir) / figure.name
+        figures += plot_figure(curves, stem, figure.title)
+        figures += plot_thresholds(curves, Path(out_dir) / f"{figure.name}-thresholds")
+        figures += plot_shield_rates(curves, Path(out_dir) / f"{figure.name}-shield")
+    return figures
+
+
+def report_again(report_dir: Path, console: Console) -> Path:
+    """`dsmarl report DIR`: collect and render the report of a reproduction again."""
+    from dsmarl.experiments.report import collect, render_report, write_report
+
+    index = Path(report_dir) / "runs.json"
+    if not index.exists():
+        raise FileNotFoundError(
+            f"{report_dir} has no runs.json; expected the report directory of a `dsmarl reproduce` (e.g. runs/quick/table1)"
+        )
+    saved = json.loads(index.read_text())
+    recipe_path = Path(saved["recipe"])
+    recipe = load_recipe(recipe_path)
+    runs = {label: [Path(p) for p in paths] for label, paths in saved["runs"].items()}
+    requests = [
+        RunRequest(label, _seed_of(p), None, p) for label, paths in runs.items() for p in paths
+    ]  # type: ignore[arg-type]
+    extra = execution_shield_results(recipe, requests, Path(report_dir).parent)
+    report = collect(
+        recipe, runs, extra, budget=saved["budget"], seeds=sorted({r.seed for r in requests})
+    )
+    write_report(report, Path(report_dir))
+    render_report(report, console)
+    return Path(report_dir)
+
+
+def _seed_of(run_dir: Path) -> int:
+    return (
+        int(read_json(run_dir / "manifest.json")["seed"])
+        if (run_dir / "manifest.json").exists()
+        else int(str(run_dir).rsplit("-s", 1)[-1])
+    )
+
+
+class RunOverview:
+    """A live table of every run's status and progress, read from the run directories."""
+
+    def __init__(self, requests: list[RunRequest], console: Console, interval: float = 1.0) -> None:
+        self.requests = requests
+        self.console = console
+        self.interval = interval
+        self.stop = Event()
+        self.live = Live(self._table(), console=console, refresh_per_second=2, transient=True)
+
+    def _table(self) -> Table:
+        table = Table(title="runs", title_justify="left", show_edge=False)
+        for column in ("row", "seed", "status", "windows"):
+            table.add_column(column)
+        for request in self.requests:
+            status = _status(request.run_dir)
+            total = request.spec.total_episodes // request.spec.shield.window
+            done = _rows(request.run_dir)
+            colour = {"finished": "green", "failed": "red", "running": "yellow"}.get(status, "dim")
+            table.add_row(
+                request.label, str(request.seed), f"[{colour}]{status}[/]", f"{done}/{total}"
+            )
+        return table
+
+    def _poll(self) -> None:
+        while not self.stop.wait(self.interval):
+            self.live.update(self._table())
+
+    def __enter__(self) -> RunOverview:
+        self.live.__enter__()
+        self.thread = Thread(target=self._poll, daemon=True)
+        self.thread.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.stop.set()
+        self.thread.join()
+        self.live.update(self._table())
+        self.live.__exit__(*exc)
+
+
+def _status(run_dir: Path) -> str:
+    try:
+        return read_json(run_dir / "manifest.json")["status"]
+    except (OSError, ValueError, KeyError):
+        return "queued"
+
+
+def _rows(run_dir: Path) -> int:
+    try:
+        with open(run_dir / "metrics.csv") as file:
+            return max(sum(1 for _ in file) - 1, 0)
+    except OSError:
+        return 0

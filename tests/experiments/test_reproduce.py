@@ -1,0 +1,123 @@
+"""`dsmarl reproduce` end to end on a tiny recipe: report, figures, resume, Ray = local."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from dsmarl.cli import app
+from dsmarl.experiments.recipe import load_recipe
+from dsmarl.experiments.reproduce import reproduce
+from dsmarl.spec import SpecError
+
+HERE = Path(__file__).resolve().parent
+RECIPE = HERE / "tiny-recipe.yaml"
+
+
+def _eval_files(root: Path) -> dict[str, dict]:
+    return {p.parent.name: json.loads(p.read_text()) for p in sorted(root.glob("test/*/eval.json"))}
+
+
+@pytest.fixture(scope="module")
+def local_runs(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("local")
+    result = reproduce(str(RECIPE), budget="test", jobs=2, out=out)
+    assert not result.failed
+    return out
+
+
+def test_reproduce_writes_runs_report_and_figures(local_runs: Path):
+    evals = _eval_files(local_runs)
+    assert sorted(evals) == ["tiny-ds-s0", "tiny-ds-s1", "tiny-maddpg-s0", "tiny-maddpg-s1"]
+    report_dir = local_runs / "test" / "tiny"
+    for name in (
+        "report.md",
+        "report.csv",
+        "report.json",
+        "runs.json",
+        "figtiny.png",
+        "figtiny.pdf",
+    ):
+        assert (report_dir / name).exists(), name
+    report = json.loads((report_dir / "report.json").read_text())
+    assert "MADDPG + execution shield" in json.dumps(report)
+    assert len(list((local_runs / "test" / "execution-shield").glob("*.json"))) == 2
+
+
+def test_a_second_reproduce_trains_nothing(local_runs: Path):
+    before = {p: p.stat().st_mtime_ns for p in local_runs.glob("test/*/metrics.csv")}
+    reproduce(str(RECIPE), budget="test", jobs=2, out=local_runs)
+    after = {p: p.stat().st_mtime_ns for p in local_runs.glob("test/*/metrics.csv")}
+    assert before == after
+
+
+def test_report_command_prints_the_table_again(local_runs: Path):
+    result = CliRunner().invoke(app, ["report", str(local_runs / "test" / "tiny")])
+    assert result.exit_code == 0, result.output
+    assert "DS-MADDPG" in result.output
+
+
+def test_interrupted_reproduce_finishes_only_what_was_left(local_runs: Path, tmp_path: Path):
+    out = tmp_path / "interrupted"
+    command = [
+        sys.executable,
+        "-m",
+        "dsmarl",
+        "reproduce",
+        str(RECIPE),
+        "--budget",
+        "test",
+        "--jobs",
+        "1",
+        "--out",
+        str(out),
+    ]
+    process = subprocess.Popen(
+        command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
+    )
+    first = out / "test" / "tiny-maddpg-s0" / "eval.json"
+    deadline = time.monotonic() + 180
+    while not first.exists() and time.monotonic() < deadline and process.poll() is None:
+        time.sleep(0.1)
+    assert process.poll() is None, "reproduce ended before it could be interrupted"
+    os.killpg(process.pid, signal.SIGKILL)  # the driver and its workers
+    process.wait()
+    finished_before = {p.parent.name: p.stat().st_mtime_ns for p in out.glob("test/*/eval.json")}
+    assert "tiny-maddpg-s0" in finished_before and len(finished_before) < 4
+
+    result = reproduce(str(RECIPE), budget="test", jobs=1, out=out)
+    assert not result.failed
+    finished_after = {p.parent.name: p.stat().st_mtime_ns for p in out.glob("test/*/eval.json")}
+    assert len(finished_after) == 4
+    for name, stamp in finished_before.items():
+        assert finished_after[name] == stamp  # not trained again
+    assert _eval_files(out) == _eval_files(local_runs)  # and the same numbers
+
+
+def test_ray_executor_gives_the_local_numbers(local_runs: Path, tmp_path: Path):
+    pytest.importorskip("ray")
+    out = tmp_path / "ray"
+    result = reproduce(str(RECIPE), budget="test", jobs=2, executor="ray", out=out)
+    assert not result.failed
+    assert _eval_files(out) == _eval_files(local_runs)
+
+
+def test_a_bad_recipe_is_reported_with_its_line(tmp_path: Path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(RECIPE.read_text().replace('op: "<"', 'op: "<="'))
+    with pytest.raises(SpecError, match=r"line \d+.*claims\[0\]\.op"):
+        load_recipe(bad)
+    missing = tmp_path / "missing.yaml"
+    missing.write_text(RECIPE.read_text().replace("tiny-maddpg.yaml", "nope.yaml"))
+    with pytest.raises(SpecError, match=r"rows\[0\]\.spec.*not found"):
+        load_recipe(missing)
+    unknown = tmp_path / "unknown.yaml"
+    unknown.write_text(RECIPE.read_text().replace("policy: MADDPG", "policy: MADPG"))
+    with pytest.raises(SpecError, match="no row labelled 'MADPG'"):
+        load_recipe(unknown)
