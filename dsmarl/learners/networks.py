@@ -55,7 +55,7 @@ class StackedMLP(nn.Module):
     def first_layer(self, x: torch.Tensor, groups: slice | None = None) -> torch.Tensor:
         """The first affine layer (W_1^T x + b_1, before its ReLU), feature-major (G, h_1, B)."""
         sl = groups if groups is not None else slice(None)
-        w, b = self.weights[0][sl], self.biases[0][sl]
+        w, b = next(iter(self.weights))[sl], next(iter(self.biases))[sl]
         if x.dim() == 3:
             return torch.baddbmm(b.transpose(1, 2), w.transpose(1, 2), x.transpose(1, 2))
         # Shared input: one (G*h_1, in) @ (in, B) matmul for all groups instead of G copies.
@@ -67,7 +67,11 @@ class StackedMLP(nn.Module):
         """ReLU and the remaining layers on a feature-major first_layer output -> (G, B, out)."""
         sl = groups if groups is not None else slice(None)
         x = pre
-        for w, b in zip(self.weights[1:], self.biases[1:], strict=True):
+        # Iterating a ParameterList is cheap; slicing one (`self.weights[1:]`) builds a new
+        # module each call, which cost more than the arithmetic of acting.
+        layers = zip(self.weights, self.biases, strict=True)
+        next(layers)
+        for w, b in layers:
             w, b = w[sl], b[sl]
             if w.shape[2] == 1:
                 # A single output (a critic's Q): a weighted sum over features. As a product its
