@@ -22,9 +22,16 @@ B 1024, n 3, D 15, A 2: F(actor) = 10.6 MFLOP, F(critic) = 15.2 MFLOP; a MADDPG 
 implementations; the reference does more (its actor step also computes the critics' weight
 gradients), part of what batching saves.
 
-(b) is the training loop's benchmark, a second function added beside `update_round`.
+(b) `training_loop`: environment-steps per second of the whole training loop (acting, shield,
+    environment, replay, update rounds) of a spec (default specs/flocking/ds-maddpg.yaml) at
+    --episodes-scale 0.01, so that both phases are timed in their proportions, and the projected
+    wall time of the paper-scale run: the spec's episodes x the measured mean episode length /
+    the measured environment-steps per second. Episodes grow longer as a policy learns, so the
+    projection uses the mean length of a real run when --lengths-from RUN_DIR names one (its
+    metrics.csv: env_steps / episodes), and the timed run's own otherwise (a lower bound).
 
-Run: python benchmarks/train_throughput.py [--algorithm maddpg|matd3|both] [--threads 2]
+Run: python benchmarks/train_throughput.py [--part a|b|both] [--algorithm maddpg|matd3|both]
+     [--threads N] [--spec SPEC] [--lengths-from RUN_DIR]
 """
 
 from __future__ import annotations
@@ -132,12 +139,70 @@ def update_round(
     }
 
 
+def training_loop(
+    spec_path: str = "specs/flocking/ds-maddpg.yaml",
+    episodes_scale: float = 0.01,
+    threads: int = 1,
+    lengths_from: str | None = None,
+) -> dict[str, float]:
+    """(b): environment-steps per second of the training loop and the paper-scale projection."""
+    import csv
+    import tempfile
+
+    from dsmarl.spec import load_spec
+    from dsmarl.training import prepare_spec, train
+
+    full = load_spec(spec_path)
+    spec = prepare_spec(spec_path, episodes_scale=episodes_scale)
+    with tempfile.TemporaryDirectory() as directory:
+        started = time.perf_counter()
+        result = train(spec, f"{directory}/run", threads=threads)
+        seconds = time.perf_counter() - started
+    steps = result["training"]["env_steps"]
+    length = steps / result["training"]["episodes"]
+    if lengths_from is not None:
+        with open(f"{lengths_from}/metrics.csv", newline="") as file:
+            last = list(csv.DictReader(file))[-1]
+        length = int(last["env_steps"]) / int(last["episodes"])
+    steps_per_second = steps / seconds
+    paper_steps = full.total_episodes * length
+    return {
+        "episodes": result["training"]["episodes"],
+        "env_steps": steps,
+        "seconds": seconds,
+        "steps_per_second": steps_per_second,
+        "update_rounds": result["training"]["update_rounds"],
+        "mean_length": length,
+        "paper_episodes": full.total_episodes,
+        "projected_minutes": paper_steps / steps_per_second / 60,
+    }
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--part", choices=["a", "b", "both"], default="both")
     parser.add_argument("--algorithm", choices=["maddpg", "matd3", "both"], default="both")
     parser.add_argument("--repeats", type=int, default=30)
     parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--spec", default="specs/flocking/ds-maddpg.yaml")
+    parser.add_argument("--episodes-scale", type=float, default=0.01)
+    parser.add_argument("--lengths-from", default=None, help="a finished run's directory")
     args = parser.parse_args()
+    if args.part in ("a", "both"):
+        part_a(args)
+    if args.part in ("b", "both"):
+        r = training_loop(args.spec, args.episodes_scale, args.threads, args.lengths_from)
+        print(
+            f"(b) training loop of {args.spec} at --episodes-scale {args.episodes_scale},"
+            f" {args.threads} thread(s), including final evaluation and checkpoints:\n"
+            f"  {r['episodes']} episodes, {r['env_steps']} env-steps, {r['update_rounds']} update"
+            f" rounds in {r['seconds']:.1f} s = {r['steps_per_second']:.0f} env-steps/s\n"
+            f"  projected paper-scale run ({r['paper_episodes']} episodes x"
+            f" {r['mean_length']:.1f} steps): {r['projected_minutes']:.1f} min"
+        )
+
+
+def part_a(args: argparse.Namespace) -> None:
     algorithms = ["maddpg", "matd3"] if args.algorithm == "both" else [args.algorithm]
     print(
         "(a) one update round (median of rounds), batch 1024, 3 agents, obs 15, hidden 64x64,"

@@ -28,6 +28,13 @@ class RewardSpec(SpecModel):
     out_of_arena: float = Field(
         10.0, ge=0, description="Penalty (subtracted) when an agent leaves the arena."
     )
+    shared: bool = Field(
+        True,
+        description=(
+            "true: one team reward (mean progress; every agent pays for any crash or exit); "
+            "false: each agent's own progress, and only the agents that crash or leave pay."
+        ),
+    )
 
 
 class EnvSpec(SpecModel):

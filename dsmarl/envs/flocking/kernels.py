@@ -53,7 +53,8 @@ FLOCK_DIST = 25
 W_SUCCESS = 26
 W_CRASH = 27
 W_OUT = 28
-N_PARAMS = 29
+W_SHARED = 29
+N_PARAMS = 30
 
 # Rows of the per-environment flag array (7, B).
 F_DONE = 0
@@ -105,6 +106,7 @@ def pack_params(spec) -> np.ndarray:
         W_SUCCESS: r.success,
         W_CRASH: r.crash,
         W_OUT: r.out_of_arena,
+        W_SHARED: 1.0 if r.shared else 0.0,
     }
     for index, value in values.items():
         p[index] = value
@@ -271,7 +273,9 @@ def step_range(
             dx = target[k, 0] - x
             dy = target[k, 1] - y
             after2 = dx * dx + dy * dy
-            progress += before - np.sqrt(after2)
+            own = before - np.sqrt(after2)
+            progress += own
+            rewards[k, i] = own  # this agent's progress, until the reward is assembled below
             if after2 > tr2:
                 all_in = False
             if abs(x) > h or abs(y) > h:
@@ -304,15 +308,28 @@ def step_range(
         success = all_in and not crash and not out
         steps[k] += 1
         truncated = steps[k] >= p[MAX_STEPS] and not (success or crash or out)
-        reward = p[W_PROGRESS] * progress / n - p[W_FLOCK] * flock / pairs
+        team = -p[W_FLOCK] * flock / pairs
         if success:
-            reward += p[W_SUCCESS]
-        if crash:
-            reward -= p[W_CRASH]
-        if out:
-            reward -= p[W_OUT]
-        for i in range(n):
-            rewards[k, i] = reward
+            team += p[W_SUCCESS]
+        if p[W_SHARED] > 0.5:
+            # One team reward: mean progress, and every agent pays for any crash or exit.
+            reward = team + p[W_PROGRESS] * progress / n
+            if crash:
+                reward -= p[W_CRASH]
+            if out:
+                reward -= p[W_OUT]
+            for i in range(n):
+                rewards[k, i] = reward
+        else:
+            # Individual terms: an agent's own progress, and only the agents that crashed or
+            # left pay for it; the flock term and the success bonus stay shared.
+            for i in range(n):
+                reward = team + p[W_PROGRESS] * rewards[k, i]
+                if flags[N_FLAGS + i, k] or flags[N_FLAGS + n + i, k]:
+                    reward -= p[W_CRASH]
+                if abs(pos[k, i, 0]) > h or abs(pos[k, i, 1]) > h:
+                    reward -= p[W_OUT]
+                rewards[k, i] = reward
         flags[F_DONE, k] = success or crash or out or truncated
         flags[F_SUCCESS, k] = success
         flags[F_COL, k] = col

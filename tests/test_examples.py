@@ -1,0 +1,43 @@
+"""The README's worked example of a user-defined category really works."""
+
+from pathlib import Path
+
+import numpy as np
+
+from dsmarl.envs.flocking import VecFlockingEnv, random_policy
+from dsmarl.shield import DynamicShield, ShieldContext
+from dsmarl.shield.metrics import obstacle_clearance_metric
+from dsmarl.spec import load_spec, metrics
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+def test_the_example_spec_loads_its_plugin_and_builds_a_three_category_shield():
+    spec = load_spec(EXAMPLES / "ds-maddpg-lookahead.yaml")
+    assert [c.name for c in spec.shield.categories] == ["col", "cross", "col-ahead"]
+    shield = DynamicShield.from_spec(spec.shield, spec.env)
+    env = VecFlockingEnv(16, seed=3)
+    observations = env.reset()
+    actions = random_policy(np.random.default_rng(0), (16, 3, 2), 1.0)
+    values = shield.evaluate(observations, actions)
+    assert values.shape == (16, 3, 3)
+    decision = shield.apply(observations, actions, np.array([0.8, 0.5, 0.6]), "intervene")
+    assert decision.unsafe.shape == (16, 3, 3)
+
+
+def test_the_lookahead_metric_with_horizon_one_is_the_papers_obstacle_clearance(monkeypatch):
+    load_spec(EXAMPLES / "ds-maddpg-lookahead.yaml")  # imports the plugin
+    lookahead = metrics.get("obstacle_lookahead")
+    monkeypatch.setitem(lookahead.__globals__, "HORIZON", 1)
+    env = VecFlockingEnv(32, seed=1)
+    observations = env.reset()
+    rng = np.random.default_rng(1)
+    for _ in range(5):  # some steps, so velocities are not zero
+        observations = env.step(random_policy(rng, (32, 3, 2), 1.0)).observations
+    actions = rng.uniform(-1.5, 1.5, (32, 3, 2))  # out of bounds too: both clip
+    context = ShieldContext.from_env_spec(env.spec)
+    np.testing.assert_allclose(
+        lookahead(observations, actions, context),
+        obstacle_clearance_metric(observations, actions, context),
+        atol=1e-12,
+    )
