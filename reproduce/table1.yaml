@@ -7,14 +7,13 @@ description: Table I (statistical results) of DS-MARL, paper §III.A-C.
 seeds: [0, 1, 2]
 budgets:
   smoke:
-    episodes_scale: 0.003
+    episodes_scale: 0.01
     evaluation_episodes: 200
     warmup: 2000
-    description: The whole table in minutes, for CI and a first look; nothing is learned yet.
+    description: 1% of the paper's episodes (window N = 5), the whole table in minutes on 2 cores; it exercises everything and learns almost nothing.
   quick:
-    episodes_scale: 0.03
-    evaluation_episodes: 500
-    description: About an hour on 2 cores; 3% of the paper's episodes.
+    episodes_scale: 0.1
+    description: 10% of the paper's episodes (10,000 per run, window N = 50), about an hour on 2 cores.
   paper:
     episodes_scale: 1.0
     description: The paper's 100,000 episodes per run.
