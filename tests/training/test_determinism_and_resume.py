@@ -114,3 +114,59 @@ def test_sigkill_then_resume_gives_the_uninterrupted_numbers(reference_run: Path
     assert eval_result(run) == eval_result(reference_run)
     manifest = json.loads((run / "manifest.json").read_text())
     assert manifest["status"] == "finished" and len(manifest["attempts"]) == 2
+
+
+def test_eval_and_render_commands_on_a_finished_run(reference_run: Path, tmp_path: Path):
+    from typer.testing import CliRunner
+
+    from dsmarl.cli import app
+
+    runner = CliRunner()
+    own = runner.invoke(app, ["eval", str(reference_run), "--episodes", "10", "--json"])
+    assert own.exit_code == 0, own.output
+    assert json.loads(own.output)["episodes"] == 10
+    fixed = runner.invoke(
+        app,
+        [
+            "eval",
+            str(reference_run),
+            "--episodes",
+            "10",
+            "--thresholds",
+            "col=0.15,cross=0.25",
+            "--json",
+        ],
+    )
+    assert json.loads(fixed.output)["shield"] == {"thresholds": {"col": 0.15, "cross": 0.25}}
+    bad = runner.invoke(app, ["eval", str(reference_run), "--thresholds", "col=high"])
+    assert bad.exit_code == 2
+    gif = tmp_path / "policy.gif"
+    rendered = runner.invoke(app, ["render", str(reference_run), "--out", str(gif)])
+    assert rendered.exit_code == 0, rendered.output
+    assert gif.read_bytes()[:6] in (b"GIF89a", b"GIF87a")
+
+
+def test_non_finite_values_fail_the_run_and_keep_the_last_checkpoint(tmp_path: Path):
+    from dsmarl.spec import load_spec
+    from dsmarl.training import RunFailed
+    from dsmarl.training.trainer import Trainer
+
+    spec = load_spec(TINY)
+    data = spec.model_dump()
+    data["env"]["reward"]["progress"] = 1e308  # rewards overflow to inf once agents move
+    data["logging"]["checkpoint_every_windows"] = 1
+    data["learner"]["warmup"] = 2000  # a window or two pass (and are checkpointed) first
+    broken = type(spec).model_validate(data)
+    run = tmp_path / "broken"
+    with pytest.raises(RunFailed, match=r"non-finite|is inf|is nan"):
+        train(broken, run, threads=1)
+    manifest = json.loads((run / "manifest.json").read_text())
+    assert manifest["status"] == "failed" and manifest["error"]
+    assert not (run / "eval.json").exists()
+    latest = run / "checkpoints" / "latest.pt"
+    assert latest.exists()
+    import torch
+
+    trainer = Trainer(broken)
+    trainer.load_state_dict(torch.load(latest, weights_only=False))  # a readable, good state
+    assert trainer.counters.windows >= 1
