@@ -15,7 +15,7 @@ from pydantic import Field, model_validator
 
 from dsmarl.spec.base import SpecModel
 from dsmarl.spec.errors import SpecError, SpecIssue, located
-from dsmarl.spec.yaml_io import _locate, read_yaml, validate_data
+from dsmarl.spec.yaml_io import error_at, read_yaml, validate_data
 
 RECIPE_VERSION = 1
 Column = Literal["final_success", "final_unsafety", "total_unsafety"]
@@ -150,18 +150,8 @@ def _from_base(data: dict, marks: dict, path: Path, source: str) -> dict:
     selected = labels if selected is None else selected
     for index, label in enumerate(selected):
         if label not in labels:
-            line, column = _locate(("select", index), marks)
-            raise SpecError(
-                source,
-                [
-                    SpecIssue(
-                        line,
-                        column,
-                        f"select[{index}]",
-                        f"{base_name} has no row {label!r}; rows: {', '.join(labels)}",
-                    )
-                ],
-            )
+            message = f"{base_name} has no row {label!r}; rows: {', '.join(labels)}"
+            raise error_at(source, marks, ("select", index), message)
     merged = base.model_dump()
     keep = set(selected)
     merged["rows"] = [row for row in merged["rows"] if row["label"] in keep]
@@ -184,35 +174,16 @@ def load_recipe(path: str | Path) -> RecipeSpec:
     source = str(path)
     data, marks = read_yaml(path)
     if "recipe_version" not in data:
-        raise SpecError(
-            source,
-            [
-                SpecIssue(
-                    1,
-                    1,
-                    "recipe_version",
-                    f"missing recipe_version; start the file with 'recipe_version: {RECIPE_VERSION}'",
-                )
-            ],
-        )
+        missing = f"missing recipe_version; start the file with 'recipe_version: {RECIPE_VERSION}'"
+        raise SpecError(source, [SpecIssue(1, 1, "recipe_version", missing)])
     if "base" in data:
         data = _from_base(data, marks, Path(path), source)
     recipe = validate_data(data, marks, RecipeSpec, source)
     base = Path(path).resolve().parent
     for index, row in enumerate(recipe.rows):
         if not (base / row.spec).is_file():
-            line, column = _locate(("rows", index, "spec"), marks)
-            raise SpecError(
-                source,
-                [
-                    SpecIssue(
-                        line,
-                        column,
-                        f"rows[{index}].spec",
-                        f"spec file {row.spec!r} not found (relative to {base})",
-                    )
-                ],
-            )
+            message = f"spec file {row.spec!r} not found (relative to {base})"
+            raise error_at(source, marks, ("rows", index, "spec"), message)
     return recipe
 
 

@@ -28,8 +28,8 @@ from dsmarl.spec.registry import (
 )
 from dsmarl.spec.shield import BackupSpec, CategorySpec, SailrSpec, ShieldSpec, ThresholdSpec
 from dsmarl.spec.yaml_io import (
-    _locate,
     dump_yaml,
+    error_at,
     import_plugins,
     parse_yaml,
     read_yaml,
@@ -79,32 +79,18 @@ def load_spec_text(text: str, source: str = "<string>") -> ExperimentSpec:
 
 def _build(data: dict, marks: dict, source: str, base_dir: Path) -> ExperimentSpec:
     if "spec_version" not in data:
-        raise SpecError(
-            source,
-            [
-                SpecIssue(
-                    1,
-                    1,
-                    "spec_version",
-                    f"missing spec_version; start the file with 'spec_version: {SPEC_VERSION}'",
-                )
-            ],
-        )
+        missing = f"missing spec_version; start the file with 'spec_version: {SPEC_VERSION}'"
+        raise SpecError(source, [SpecIssue(1, 1, "spec_version", missing)])
     version = data["spec_version"]
     if version != SPEC_VERSION or isinstance(version, bool):
         from dsmarl import __version__
 
-        line, column = _locate(("spec_version",), marks)
-        raise SpecError(
+        raise error_at(
             source,
-            [
-                SpecIssue(
-                    line,
-                    column,
-                    "spec_version",
-                    f"spec_version {version!r} cannot be read by dsmarl {__version__}, which reads spec_version {SPEC_VERSION}",
-                )
-            ],
+            marks,
+            ("spec_version",),
+            f"spec_version {version!r} cannot be read by dsmarl {__version__}, "
+            f"which reads spec_version {SPEC_VERSION}",
         )
     import_plugins(data.get("plugins", []), base_dir, source, marks)
     return validate_data(data, marks, ExperimentSpec, source)

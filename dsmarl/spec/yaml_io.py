@@ -154,6 +154,12 @@ def _locate(path: tuple, marks: dict[tuple, Location]) -> Location:
     return (None, None)  # type: ignore[return-value]
 
 
+def error_at(source: str, marks: dict[tuple, Location], path: tuple, message: str) -> SpecError:
+    """A SpecError pointing at the field `path` (or its closest written ancestor)."""
+    line, column = _locate(path, marks)
+    return SpecError(source, [SpecIssue(line, column, _dotted(path), message)])
+
+
 def _model_at(model: type[BaseModel], path: tuple) -> type[BaseModel] | None:
     """The pydantic model class that holds the fields at `path` (for key suggestions)."""
     current: Any = model
@@ -235,17 +241,8 @@ def import_plugins(plugins: Any, base_dir: Path, source: str, marks: dict[tuple,
             else:
                 importlib.import_module(plugin)
         except Exception as error:  # a plugin's own error is the user's to see
-            line, column = _locate(("plugins", index), marks)
-            raise SpecError(
-                source,
-                [
-                    SpecIssue(
-                        line,
-                        column,
-                        f"plugins[{index}]",
-                        f"cannot import plugin {plugin!r}: {error}",
-                    )
-                ],
+            raise error_at(
+                source, marks, ("plugins", index), f"cannot import plugin {plugin!r}: {error}"
             ) from None
 
 
