@@ -10,10 +10,10 @@ budgets:
     episodes_scale: 0.01
     evaluation_episodes: 200
     warmup: 2000
-    description: 1% of the paper's episodes (window N = 5), the whole table in minutes on 2 cores; it exercises everything and learns almost nothing.
+    description: 1% of the paper's episodes (window N = 5); 2.6 min for all 24 runs with --jobs 2 on 2 cores; it exercises everything and learns almost nothing.
   quick:
     episodes_scale: 0.1
-    description: 10% of the paper's episodes (10,000 per run, window N = 50), about an hour on 2 cores.
+    description: 10% of the paper's episodes (10,000 per run, window N = 50); 38 min for all 24 runs with --jobs 2 on 2 cores.
   paper:
     episodes_scale: 1.0
     description: The paper's 100,000 episodes per run.
