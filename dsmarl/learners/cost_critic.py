@@ -77,7 +77,7 @@ class CostCritic:
         y = self.td_targets(cost, next_obs, next_backup_actions, not_done)
         loss = (self.values(obs, actions) - y).pow(2).mean(dim=0).sum()
         if not bool(torch.isfinite(loss)):
-            raise NonFiniteError(f"cost_loss is {float(loss)}; cost critic not updated")
+            raise NonFiniteError(f"cost_loss is {loss.item()}; cost critic not updated")
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         if self.grad_clip is not None:
