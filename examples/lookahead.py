@@ -19,7 +19,9 @@ def obstacle_lookahead(observations: np.ndarray, actions: np.ndarray, context) -
     force = np.clip(actions, context.action_low, context.action_high)
     velocity = observations[..., layout.velocity]
     # The agent's own motion model (the paper's "simple prior knowledge"), as the env applies it.
-    new_velocity = (1 - context.damping) * velocity + force * context.sensitivity / context.mass * context.dt
+    new_velocity = (
+        1 - context.damping
+    ) * velocity + force * context.sensitivity / context.mass * context.dt
     speed = np.linalg.norm(new_velocity, axis=-1, keepdims=True)
     new_velocity *= np.minimum(1.0, context.max_speed / np.maximum(speed, 1e-12))
     move = new_velocity * context.dt  # (B, n, 2)
