@@ -200,7 +200,7 @@ def reproduce(
     seeds: Annotated[
         int | None, typer.Option(help="Seeds per row [default: the recipe's, 3].")
     ] = None,
-    jobs: Annotated[int, typer.Option(help="Runs at a time.")] = 1,
+    jobs: Annotated[int | None, typer.Option(help="Runs at a time [default: free cores].")] = None,
     executor: Annotated[str, typer.Option(help="local (process pool) or ray.")] = "local",
     address: Annotated[
         str | None, typer.Option(help="Ray cluster address [default: a local Ray].")

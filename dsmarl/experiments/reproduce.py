@@ -56,7 +56,7 @@ def reproduce(
     *,
     budget: str = "paper",
     seeds: int | None = None,
-    jobs: int = 1,
+    jobs: int | None = None,
     executor: str = "local",
     address: str | None = None,
     out: Path = Path("runs"),
@@ -70,7 +70,7 @@ def reproduce(
     unique = {r.run_dir: r for requests in plans.values() for r in requests}
     todo = pending(list(unique.values()))
     cores = free_cores()
-    jobs = max(1, min(jobs, len(todo) or 1))
+    jobs = max(1, min(jobs or cores, len(todo) or 1))
     threads = threads or default_threads(jobs, cores)
     console.print(
         f"{len(unique)} runs at budget {budget!r}: {len(unique) - len(todo)} finished, "
