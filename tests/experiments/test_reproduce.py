@@ -121,3 +121,23 @@ def test_a_bad_recipe_is_reported_with_its_line(tmp_path: Path):
     unknown.write_text(RECIPE.read_text().replace("policy: MADDPG", "policy: MADPG"))
     with pytest.raises(SpecError, match="no row labelled 'MADPG'"):
         load_recipe(unknown)
+
+
+def test_a_failed_run_is_reported_and_the_others_finish(tmp_path: Path):
+    recipe = tmp_path / "recipe.yaml"
+    text = RECIPE.read_text().replace(
+        "spec: tiny-maddpg.yaml", f"spec: {HERE / 'tiny-broken.yaml'}"
+    )
+    text = text.replace(
+        "spec: ../training/tiny-ds.yaml", f"spec: {HERE.parent / 'training' / 'tiny-ds.yaml'}"
+    )
+    recipe.write_text(text.replace("seeds: [0, 1]", "seeds: [0]"))
+    out = tmp_path / "out"
+    result = CliRunner().invoke(
+        app, ["reproduce", str(recipe), "--budget", "test", "--jobs", "2", "--out", str(out)]
+    )
+    assert result.exit_code == 1
+    assert "failed" in result.output and "non-finite" in " ".join(result.output.split())
+    assert (out / "test" / "tiny-ds-s0" / "eval.json").exists()  # the other run finished
+    report = json.loads((out / "test" / "tiny" / "report.json").read_text())
+    assert "missing" in json.dumps(report)  # the failed row is reported, not dropped
