@@ -187,7 +187,8 @@ def _print_eval(result: dict, title: str) -> None:
     training = result["training"]
     console.print(
         f"training: {training['episodes']} episodes, total unsafety rate "
-        f"{training['total_unsafety_rate']:.3f}, thresholds {result['thresholds']}"
+        f"{training['total_unsafety_rate']:.3f}, final thresholds "
+        + (", ".join(f"{k} {v:.3f}" for k, v in result["thresholds"].items()) or "none")
     )
 
 
