@@ -82,6 +82,8 @@ class Trainer:
         self.windows = WindowStats(spec.shield.window)
         self.counters = Counters()
         self.phase_ends = np.cumsum([phase.episodes for phase in spec.schedule])
+        self.band_lower = np.array([_band(phase, "lower") for phase in spec.schedule])
+        self.band_upper = np.array([_band(phase, "upper") for phase in spec.schedule])
         self.total_episodes = int(self.phase_ends[-1])
         self.observations = self.env.reset()
         self.episode_return = np.zeros(self.env.num_envs)
@@ -229,8 +231,8 @@ class Trainer:
         phases = self.phase_index(numbers)
         # Each episode carries the band of its own phase; a phase without a shield carries NaN,
         # which leaves the thresholds as they are (no rate is <= NaN or > NaN).
-        lower = np.array([_band(self.spec.schedule[p], "lower") for p in np.atleast_1d(phases)])
-        upper = np.array([_band(self.spec.schedule[p], "upper") for p in np.atleast_1d(phases)])
+        lower = self.band_lower[phases]
+        upper = self.band_upper[phases]
         return self.controller.record(flags, lower, upper)
 
     # -- evaluation -------------------------------------------------------------------------
