@@ -245,7 +245,8 @@ class MATD3:
     def _actor_step(self, b: Mapping[str, torch.Tensor], x: torch.Tensor) -> float:
         """L_mu = sum_i mean -Q_i1(o, a_1..mu_i(o_i)..a_n); gradients to the actors only."""
         n, a = self.n_agents, self.action_dim
-        mu = self._policy(self.actor, b["obs"].transpose(0, 1))  # (n, B, A)
+        raw = self.actor(b["obs"].transpose(0, 1))  # (n, B, A), before the tanh
+        mu = torch.addcmul(self._center, self._half, torch.tanh(raw))
         # Critic i's first layer is affine in its input, so on (o, a_1..mu_i..a_n) it is its value
         # on the batch's joint input x = (o, a) plus (mu_i - a_i) times the rows of agent i's own
         # action slot. The first part is constant for the actors' gradient (one shared matmul).
@@ -257,6 +258,10 @@ class MATD3:
         pre = torch.baddbmm(first, w_own.transpose(1, 2), (mu - own).transpose(1, 2))
         q = self.critic.rest(pre, groups=slice(0, n)).squeeze(-1)  # (n, B)
         actor_loss = -q.mean(dim=1).sum()
+        if self.spec.actor_preactivation_penalty > 0:
+            # openai/maddpg's regulariser: keeps the actors' tanh out of saturation.
+            penalty = raw.pow(2).mean(dim=(1, 2)).sum()
+            actor_loss = actor_loss + self.spec.actor_preactivation_penalty * penalty
         loss = self._check("actor_loss", actor_loss)
         params = list(self.actor.parameters())
         # autograd.grad w.r.t. the actors only: the critics' weight gradients are never computed.

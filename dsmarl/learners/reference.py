@@ -110,9 +110,12 @@ class ReferenceMATD3:
             return
         for i, agent in enumerate(self.agents):
             joint = act.clone()
-            joint[:, i] = self.policy(agent.actor, obs[:, i])
+            raw = agent.actor(obs[:, i])
+            joint[:, i] = (self.high + self.low) / 2 + (self.high - self.low) / 2 * torch.tanh(raw)
             xi = torch.cat([obs.reshape(size, -1), joint.reshape(size, -1)], 1)
             loss = -agent.critics[0](xi).mean()
+            if spec.actor_preactivation_penalty > 0:
+                loss = loss + spec.actor_preactivation_penalty * raw.pow(2).mean()
             self.actor_opts[i].zero_grad()
             loss.backward()
             if spec.grad_clip is not None:

@@ -59,6 +59,14 @@ class LearnerSpec(SpecModel):
     target_noise_clip: float = Field(
         0.5, ge=0, description="Clip of the target policy smoothing noise."
     )
+    actor_preactivation_penalty: float = Field(
+        0.0,
+        ge=0,
+        description=(
+            "Weight of mean(pre-tanh output^2) added to each actor's loss (openai/maddpg uses "
+            "1e-3); 0 disables it."
+        ),
+    )
     device: Literal["cpu", "cuda"] = Field("cpu", description="Torch device of the learner.")
 
     @model_validator(mode="after")

@@ -29,9 +29,14 @@ def _max_difference(learner: MATD3, reference: ReferenceMATD3) -> float:
 
 
 @pytest.mark.parametrize("algorithm", ["maddpg", "matd3"])
-@pytest.mark.parametrize("grad_clip", [0.05, None])
-def test_batched_update_equals_per_agent_reference(algorithm: str, grad_clip: float | None):
-    spec = LearnerSpec(algorithm=algorithm, hidden_sizes=(32, 32), grad_clip=grad_clip, tau=0.1)
+@pytest.mark.parametrize(("grad_clip", "penalty"), [(0.05, 0.0), (None, 0.0), (None, 1e-2)])
+def test_batched_update_equals_per_agent_reference(
+    algorithm: str, grad_clip: float | None, penalty: float
+):
+    spec = LearnerSpec(
+        algorithm=algorithm, hidden_sizes=(32, 32), grad_clip=grad_clip, tau=0.1,
+        actor_preactivation_penalty=penalty,
+    )  # fmt: skip
     learner = MATD3(spec, n_agents=3, obs_dim=5, seed=3, action_low=-2.0, action_high=1.5)
     reference = ReferenceMATD3(learner)  # same initial weights and smoothing-noise stream
     assert _max_difference(learner, reference) == 0.0
