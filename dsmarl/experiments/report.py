@@ -15,7 +15,6 @@ and so is the verdict of a claim that needs it.
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Sequence
 from datetime import datetime, timezone
@@ -45,7 +44,7 @@ from dsmarl.experiments.report_model import (
     SeedRun,
 )
 from dsmarl.experiments.stats import bootstrap_ci, claim_verdict
-from dsmarl.training.files import atomic_write_text
+from dsmarl.training.files import atomic_write_text, read_json
 
 __all__ = [
     "COLUMN_TITLES",
@@ -69,11 +68,6 @@ __all__ = [
 ]
 
 
-def _read_json(path: Path) -> Any:
-    with open(path) as file:
-        return json.load(file)
-
-
 def _read_run(path: Path) -> tuple[SeedRun, dict[str, Any] | None]:
     """Read a run directory's eval.json; a missing, failed or unfinished run is not an error."""
     path = Path(path)
@@ -82,7 +76,7 @@ def _read_run(path: Path) -> tuple[SeedRun, dict[str, Any] | None]:
     manifest: dict[str, Any] = {}
     if manifest_path.exists():
         try:
-            manifest = _read_json(manifest_path)
+            manifest = read_json(manifest_path)
             seed = manifest.get("seed")
         except (OSError, ValueError) as error:
             return SeedRun(None, str(path), "missing", f"unreadable manifest.json: {error}"), None
@@ -98,7 +92,7 @@ def _read_run(path: Path) -> tuple[SeedRun, dict[str, Any] | None]:
     if not eval_path.exists():
         return SeedRun(seed, str(path), "missing", "no eval.json (run unfinished?)"), None
     try:
-        result = _read_json(eval_path)
+        result = read_json(eval_path)
     except (OSError, ValueError) as error:
         return SeedRun(seed, str(path), "missing", f"unreadable eval.json: {error}"), None
     run = SeedRun(
@@ -312,4 +306,4 @@ def load_report(path: str | Path) -> Report:
     path = Path(path)
     if path.is_dir():
         path = path / "report.json"
-    return Report.from_dict(_read_json(path))
+    return Report.from_dict(read_json(path))

@@ -58,8 +58,3 @@ class MetricsLog:
     def read(self) -> list[dict[str, str]]:
         with open(self.path, newline="") as file:
             return list(csv.DictReader(file))
-
-
-def read_metrics(path: Path) -> list[dict[str, str]]:
-    with open(path, newline="") as file:
-        return list(csv.DictReader(file))
