@@ -12,6 +12,7 @@ current thresholds and terminate or intervene.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -30,7 +31,7 @@ Metric = Callable[[np.ndarray, np.ndarray, ShieldContext], np.ndarray]
 Backup = Callable[[np.ndarray, ShieldContext, Any], np.ndarray]
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class ShieldDecision:
     """The shield's verdict on one step of B environments with n agents and C categories."""
 
@@ -38,7 +39,9 @@ class ShieldDecision:
     unsafe: np.ndarray  # (B, n, C) bool: I_m <= th_m
     terminate: np.ndarray  # (B,) bool: terminate mode and some agent unsafe
     overridden: np.ndarray  # (B, n) bool: intervene mode and the agent unsafe in some category
-    values: np.ndarray | None  # (B, n, C) the metrics I_m (None in mode none)
+    # (B, n, C) the metrics I_m: always on the general path, on request (with_values) on the
+    # built-in one, never in mode none
+    values: np.ndarray | None
 
 
 class DynamicShield:
@@ -63,8 +66,8 @@ class DynamicShield:
         self.context = context
         self._fused_args = self._fused_arguments()
 
-    def _fused_arguments(self) -> tuple | None:
-        """The one-pass kernel's fixed arguments, or None if some part is user code."""
+    def _fused_arguments(self) -> tuple[dict[str, tuple], tuple] | None:
+        """The fast kernels' fixed arguments (verdicts, backup), or None if some part is user code."""
         functions = self.metric_functions
         builtins = (obstacle_clearance_metric, agent_clearance_metric)
         if (
@@ -76,19 +79,29 @@ class DynamicShield:
         col = functions.index(builtins[0]) if builtins[0] in functions else -1
         cross = functions.index(builtins[1]) if builtins[1] in functions else -1
         c, layout = self.context, self.context.layout
-        return (
-            col,
-            cross,
+        directions = np.array(layout.ray_directions, dtype=np.float64)  # writable: one numba type
+        n_others = layout.n_agents - 1
+        low, high = float(c.action_low), float(c.action_high)
+        fixed = (
             layout.rays.start,
-            np.array(layout.ray_directions, dtype=np.float64),  # writable: one numba type
-            layout.others.start,
-            layout.n_agents - 1,
+            tuple(float(x) for x in directions[:, 0]),  # tuples: the loops unroll
+            tuple(float(y) for y in directions[:, 1]),
+            tuple(layout.others.start + 2 * j for j in range(n_others)),
             layout.velocity.start,
             float(c.dt), float(c.damping), float(c.sensitivity), float(c.mass),
-            float(c.max_speed), float(c.action_low), float(c.action_high),
-            float(self.backup_spec.d_col), float(self.backup_spec.d_cross),
-            float(self.backup_spec.gain),
+            float(c.max_speed), low, high,
         )  # fmt: skip
+        # the verdict kernel's arguments after (obs, act, th), by mode
+        verdicts = {
+            "terminate": (col, cross, fused.MODE_TERMINATE, *fixed),
+            "intervene": (col, cross, fused.MODE_INTERVENE, *fixed),
+        }
+        b = self.backup_spec
+        backup = (
+            layout.rays.start, directions, layout.others.start, n_others,
+            float(b.d_col), float(b.d_cross), float(b.gain), low, high,
+        )  # fmt: skip
+        return verdicts, backup
 
     @classmethod
     def from_spec(cls, shield_spec: Any, env_spec: Any) -> DynamicShield:
@@ -117,9 +130,19 @@ class DynamicShield:
         return self.backup_function(obs, self.context, self.backup_spec)
 
     def apply(
-        self, observations: np.ndarray, actions: np.ndarray, thresholds: np.ndarray, mode: str
+        self,
+        observations: np.ndarray,
+        actions: np.ndarray,
+        thresholds: np.ndarray,
+        mode: str,
+        *,
+        with_values: bool = False,
     ) -> ShieldDecision:
-        """Judge the proposals `actions` (B, n, 2) at `thresholds` (C,) in `mode`."""
+        """Judge the proposals `actions` (B, n, 2) at `thresholds` (C,) in `mode`.
+
+        with_values: also return the metrics I_m in `decision.values` (the verdicts never need
+        them all: the built-in kernels skip most of I_cross, see `dsmarl.shield.fused`).
+        """
         count = len(self.names)
         if mode == "none":
             act = np.asarray(actions)
@@ -142,21 +165,25 @@ class DynamicShield:
                 "observations (B, n, D) and actions (B, n, 2) expected, "
                 f"got {obs.shape}, {act.shape}"
             )
-        if self._fused_args is not None:
-            return self._apply_fused(obs, act, th, mode)
-        return self._apply_general(obs, act, th, mode)
+        if self._fused_args is None:
+            return self._apply_general(obs, act, th, mode)
+        decision = self._apply_fused(obs, act, th, mode)
+        if with_values:
+            return dataclasses.replace(decision, values=self.evaluate(obs, act))
+        return decision
 
     def _apply_fused(
         self, obs: np.ndarray, act: np.ndarray, th: np.ndarray, mode: str
     ) -> ShieldDecision:
-        col, cross, *fixed = self._fused_args  # type: ignore[misc]
-        code = fused.MODE_TERMINATE if mode == "terminate" else fused.MODE_INTERVENE
-        values, unsafe, overridden, terminate, applied = fused.builtin_shield(
-            obs, act, col, cross, th, code, *fixed
+        verdicts, backup = self._fused_args  # type: ignore[misc]
+        unsafe, overridden, terminate, applied, any_override = fused.builtin_verdicts(
+            obs, act, th, *verdicts[mode]
         )
         if mode == "terminate":
             applied = act  # the proposals, unchanged (not to be applied where terminated)
-        return ShieldDecision(applied, unsafe, terminate, overridden, values)
+        elif any_override:
+            fused.apply_backup(obs, overridden, applied, *backup)
+        return ShieldDecision(applied, unsafe, terminate, overridden, None)
 
     def _apply_general(
         self, obs: np.ndarray, act: np.ndarray, th: np.ndarray, mode: str

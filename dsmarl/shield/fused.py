@@ -1,10 +1,19 @@
-"""One-pass kernel for the built-in shield (I_col, I_cross and the repulsive backup).
+"""Fast kernels for the built-in shield (I_col, I_cross and the repulsive backup).
 
-`DynamicShield` uses it when every category's metric and the backup policy are the built-ins:
-the displacement is computed once per agent for all categories, and the backup action only for
-the agents it overrides.  It is built from the same per-element helpers as the registered
-functions, so its results are bitwise those of the general path (tests check this);
-user-registered metrics or backups take the general path.
+`DynamicShield` uses them when every category's metric and the backup policy are the built-ins;
+user-registered metrics or backups take the general path.  The verdicts (`unsafe`, `overridden`,
+`terminate`) and the applied actions are exactly those of the general path, which computes every
+I_m and compares it with th_m (tests check this bit for bit); what is saved:
+
+- the displacement is computed once per agent for all categories, in a pass of its own (a loop
+  LLVM vectorizes; inside the per-agent loop its sqrt and division stall everything after them);
+- the ray and neighbour counts are compile-time constants (tuples), so the per-agent loops unroll;
+- I_cross <= th_cross is decided without a square root or a division for neighbours clearly
+  beyond the threshold (`_certainly_clear`); only the others get the exact term;
+- the backup runs in a kernel of its own, for the agents it overrides only.
+
+The metric values themselves are not computed here: `DynamicShield.apply(..., with_values=True)`
+computes them with the general kernels.
 """
 
 from __future__ import annotations
@@ -18,30 +27,48 @@ from dsmarl.shield.metrics import agent_term, ray_term, row_move
 MODE_TERMINATE = 0
 MODE_INTERVENE = 1
 
+# Relative margin of `_certainly_clear`, far above the ~1e-15 rounding of either formula.
+_MARGIN = 1e-9
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _certainly_clear(rx, ry, mx, my, th, th2):
+    """True only if agent_term(rx, ry, mx, my) > th for certain (False: compute it exactly).
+
+    With s = |r|^2 > 0, d = sqrt(s) and p = dot(r, move), agent_term is d - p/d, so
+    term > th  <=>  q = s - p > th * d.  The test asks q - m > th * d with a margin
+    m = 1e-9 (s + |p|), in squares when both sides are positive (th >= 0) and by signs
+    otherwise; m dwarfs the rounding of q, of the squares and of agent_term itself (a few
+    1e-16 (s + |p|)), so a True here never disagrees with the exact term.  th2 = th * th.
+    """
+    s = rx * rx + ry * ry
+    p = rx * mx + ry * my
+    hi = (s - p) - _MARGIN * (s + abs(p))
+    positive = (hi > 0.0) & (hi * hi > th2 * s)  # th >= 0: both sides >= 0, compare squares
+    negative = (hi >= 0.0) | (th2 * s > hi * hi)  # th < 0: th * d < 0
+    clear = positive if th >= 0.0 else negative
+    return clear & (s > 0.0)  # s = 0 (coincident agents) or NaN: decide exactly
+
 
 @numba.njit(cache=True, error_model="numpy")
-def builtin_shield(
-    observations, proposed, col_index, cross_index, thresholds, mode,
-    ray_start, directions, others_start, n_others, vel,
+def builtin_verdicts(
+    observations, proposed, thresholds, col_index, cross_index, mode,
+    ray_start, ray_x, ray_y, other_columns, vel,
     dt, damping, sensitivity, mass, max_speed, low, high,
-    d_col, d_cross, gain,
 ):  # fmt: skip
     """observations (B, n, D), proposed (B, n, 2), C-contiguous float64 ->
-    values (B, n, C), unsafe (B, n, C), overridden (B, n), terminate (B,), applied (B, n, 2).
-    col_index / cross_index: the column of I_col / I_cross among the categories, or -1 when the
-    shield does not use that metric.  (Outputs are allocated here: it saves Python overhead.)
+    unsafe (B, n, C), overridden (B, n), terminate (B,), applied (B, n, 2), any_override.
 
-    Loops run over agents innermost, one ray or neighbour at a time, so that LLVM vectorizes
-    them (1.7x faster than agent-by-agent); each element is the same expression, in the same
-    order, as in the per-agent kernels, so the results are bitwise theirs.
+    col_index / cross_index: the column of I_col / I_cross among the categories, or -1 when the
+    shield does not use that metric.  ray_x, ray_y: the ray directions' components (K-tuples);
+    other_columns: the column of each neighbour's relative x (J-tuple).  `applied` holds the
+    proposals; `apply_backup` then overwrites the overridden agents' rows.
     """
     batch, agents = observations.shape[0], observations.shape[1]
     count = batch * agents
-    categories = thresholds.shape[0]
     rows = observations.reshape(count, observations.shape[2])
     actions = proposed.reshape(count, 2)
-    values = np.empty((count, categories))
-    unsafe = np.empty((count, categories), dtype=np.bool_)
+    unsafe = np.zeros((count, thresholds.shape[0]), dtype=np.bool_)
     overridden = np.empty(count, dtype=np.bool_)
     terminate = np.empty(batch, dtype=np.bool_)
     applied = np.empty((count, 2))
@@ -51,62 +78,63 @@ def builtin_shield(
         mx[r], my[r] = row_move(
             rows, actions, r, vel, dt, damping, sensitivity, mass, max_speed, low, high
         )
-    col = np.full(count, np.inf) if col_index >= 0 else np.empty(0)
-    if col_index >= 0:
-        for k in range(directions.shape[0]):
-            ux = directions[k, 0]
-            uy = directions[k, 1]
-            for r in range(count):
-                col[r] = min(col[r], ray_term(rows[r, ray_start + k], ux, uy, mx[r], my[r]))
-    cross = np.full(count, np.inf) if cross_index >= 0 else np.empty(0)
-    if cross_index >= 0:
-        for j in range(n_others):
-            x = others_start + 2 * j
-            for r in range(count):
-                cross[r] = min(cross[r], agent_term(rows[r, x], rows[r, x + 1], mx[r], my[r]))
-    # Verdicts. Bitwise | and & rather than `or` / `and`: no data-dependent branches.
+    th_col = thresholds[col_index] if col_index >= 0 else 0.0
+    th_cross = thresholds[cross_index] if cross_index >= 0 else 0.0
+    th2_cross = th_cross * th_cross
     intervene = mode == MODE_INTERVENE
-    flagged = np.zeros(count, dtype=np.bool_)
-    if col_index >= 0:
-        th_col = thresholds[col_index]
-        for r in range(count):
-            values[r, col_index] = col[r]
-            flag = col[r] <= th_col
-            unsafe[r, col_index] = flag
-            flagged[r] = flag
-    if cross_index >= 0:
-        th_cross = thresholds[cross_index]
-        for r in range(count):
-            values[r, cross_index] = cross[r]
-            flag = cross[r] <= th_cross
-            unsafe[r, cross_index] = flag
-            flagged[r] = flagged[r] | flag
-    any_override = False
-    for r in range(count):
-        overridden[r] = flagged[r] & intervene
-        any_override = any_override | overridden[r]
-        applied[r, 0] = actions[r, 0]
-        applied[r, 1] = actions[r, 1]
     terminate_mode = mode == MODE_TERMINATE
+    any_override = False
     for b in range(batch):
         any_unsafe = False
         for r in range(b * agents, (b + 1) * agents):
-            any_unsafe = any_unsafe | flagged[r]
+            flag = False
+            if col_index >= 0:
+                col = np.inf
+                for k in range(len(ray_x)):
+                    col = min(
+                        col, ray_term(rows[r, ray_start + k], ray_x[k], ray_y[k], mx[r], my[r])
+                    )
+                flag = col <= th_col
+                unsafe[r, col_index] = flag
+            if cross_index >= 0:
+                near = False
+                for j in range(len(other_columns)):
+                    rx = rows[r, other_columns[j]]
+                    ry = rows[r, other_columns[j] + 1]
+                    if not _certainly_clear(rx, ry, mx[r], my[r], th_cross, th2_cross):
+                        near = near | (agent_term(rx, ry, mx[r], my[r]) <= th_cross)
+                unsafe[r, cross_index] = near
+                flag = flag | near
+            any_unsafe = any_unsafe | flag
+            overridden[r] = flag & intervene
+            any_override = any_override | overridden[r]
+            applied[r, 0] = actions[r, 0]
+            applied[r, 1] = actions[r, 1]
         terminate[b] = any_unsafe & terminate_mode
-    # The backup, only for the agents it overrides.
-    if any_override:
-        for r in range(count):
-            if overridden[r]:
-                ax, ay = repulsive_action_kernel(
-                    rows, ray_start, directions, rows, others_start, n_others, r,
-                    d_col, d_cross, gain, low, high,
-                )  # fmt: skip
-                applied[r, 0] = ax
-                applied[r, 1] = ay
     return (
-        values.reshape(batch, agents, categories),
-        unsafe.reshape(batch, agents, categories),
+        unsafe.reshape(batch, agents, thresholds.shape[0]),
         overridden.reshape(batch, agents),
         terminate,
         applied.reshape(batch, agents, 2),
+        any_override,
     )
+
+
+@numba.njit(cache=True, error_model="numpy")
+def apply_backup(
+    observations, overridden, applied, ray_start, directions, others_start, n_others,
+    d_col, d_cross, gain, low, high,
+):  # fmt: skip
+    """Overwrite applied[b, i] with the repulsive backup action wherever overridden[b, i]."""
+    count = observations.shape[0] * observations.shape[1]
+    rows = observations.reshape(count, observations.shape[2])
+    flags = overridden.reshape(count)
+    out = applied.reshape(count, 2)
+    for r in range(count):
+        if flags[r]:
+            ax, ay = repulsive_action_kernel(
+                rows, ray_start, directions, rows, others_start, n_others, r,
+                d_col, d_cross, gain, low, high,
+            )  # fmt: skip
+            out[r, 0] = ax
+            out[r, 1] = ay

@@ -63,14 +63,15 @@ def test_hand_built_terminate_and_intervene() -> None:
     actions = np.zeros((2, 3, 2))
     actions[0, 1] = [1.0, 0.0]
     th = np.array([0.5, 0.5])
-    decision = SHIELD.apply(obs, actions, th, "terminate")
+    decision = SHIELD.apply(obs, actions, th, "terminate", with_values=True)
+    assert SHIELD.apply(obs, actions, th, "terminate").values is None  # only when asked for
     np.testing.assert_array_equal(decision.terminate, [True, False])
     assert decision.unsafe.sum() == 1 and decision.unsafe[0, 1, 0]
     assert not decision.overridden.any()
     np.testing.assert_array_equal(decision.actions, actions)
     np.testing.assert_allclose(decision.values[0, 1], [0.27, 2.97])
 
-    decision = SHIELD.apply(obs, actions, th, "intervene")
+    decision = SHIELD.apply(obs, actions, th, "intervene", with_values=True)
     assert not decision.terminate.any()
     np.testing.assert_array_equal(decision.overridden, [[False, True, False], [False] * 3])
     np.testing.assert_allclose(decision.actions[0, 1], [-1.0, 0.0])  # pushed back, clipped
@@ -204,6 +205,27 @@ def test_fused_path_equals_general_path(seed, mode) -> None:
     rng = np.random.default_rng(seed)
     obs, actions = observations(rng, 16), rng.uniform(-1.3, 1.3, (16, 3, 2))
     th = rng.uniform(0, 1, 2)
-    a, b = general.apply(obs, actions, th, mode), one_pass.apply(obs, actions, th, mode)
+    a = general.apply(obs, actions, th, mode)
+    b = one_pass.apply(obs, actions, th, mode, with_values=True)
     for field in ("actions", "unsafe", "terminate", "overridden", "values"):
         np.testing.assert_array_equal(getattr(a, field), getattr(b, field), err_msg=field)
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.sampled_from([0, 1, -1]), st.booleans())
+def test_fused_cross_verdict_at_the_threshold(seed, ulps, negative) -> None:
+    # The built-in kernel skips the exact I_cross for clearly distant neighbours; at a threshold
+    # on (or one ulp from) an agent's exact I_cross its verdict must still be I_cross <= th.
+    rng = np.random.default_rng(seed)
+    obs, actions = observations(rng, 8), rng.uniform(-1.2, 1.2, (8, 3, 2))
+    if negative:  # neighbours close and approaching: I_cross < 0, a negative threshold
+        obs[..., LAYOUT.others] *= 0.05
+    values = SHIELD.evaluate(obs, actions)
+    b, i = rng.integers(8), rng.integers(3)
+    th_cross = values[b, i, 1]
+    for _ in range(abs(ulps)):
+        th_cross = np.nextafter(th_cross, np.inf if ulps > 0 else -np.inf)
+    th = np.array([-10.0, th_cross])  # col never unsafe
+    decision = SHIELD.apply(obs, actions, th, "intervene")
+    np.testing.assert_array_equal(decision.unsafe[..., 1], values[..., 1] <= th_cross)
+    assert decision.unsafe[b, i, 1] == (ulps >= 0)
