@@ -27,6 +27,11 @@ from dsmarl.shield.metrics import agent_term, ray_term, row_move
 MODE_TERMINATE = 0
 MODE_INTERVENE = 1
 
+# Batches of at least PARALLEL_MIN_ENVS environments are judged in chunks of CHUNK on numba's
+# threads (the environment's own step uses the same sizes).
+PARALLEL_MIN_ENVS = 256
+CHUNK = 64
+
 # Relative margin of `_certainly_clear`, far above the ~1e-15 rounding of either formula.
 _MARGIN = 1e-9
 
@@ -50,31 +55,16 @@ def _certainly_clear(rx, ry, mx, my, th, th2):
     return clear & (s > 0.0)  # s = 0 (coincident agents) or NaN: decide exactly
 
 
-@numba.njit(cache=True, error_model="numpy")
-def builtin_verdicts(
-    observations, proposed, thresholds, col_index, cross_index, mode,
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def judge_range(
+    e0, e1, agents, rows, actions, thresholds, col_index, cross_index, mode,
     ray_start, ray_x, ray_y, other_columns, vel,
     dt, damping, sensitivity, mass, max_speed, low, high,
+    unsafe, overridden, terminate, applied, mx, my,
 ):  # fmt: skip
-    """observations (B, n, D), proposed (B, n, 2), C-contiguous float64 ->
-    unsafe (B, n, C), overridden (B, n), terminate (B,), applied (B, n, 2), any_override.
-
-    col_index / cross_index: the column of I_col / I_cross among the categories, or -1 when the
-    shield does not use that metric.  ray_x, ray_y: the ray directions' components (K-tuples);
-    other_columns: the column of each neighbour's relative x (J-tuple).  `applied` holds the
-    proposals; `apply_backup` then overwrites the overridden agents' rows.
-    """
-    batch, agents = observations.shape[0], observations.shape[1]
-    count = batch * agents
-    rows = observations.reshape(count, observations.shape[2])
-    actions = proposed.reshape(count, 2)
-    unsafe = np.zeros((count, thresholds.shape[0]), dtype=np.bool_)
-    overridden = np.empty(count, dtype=np.bool_)
-    terminate = np.empty(batch, dtype=np.bool_)
-    applied = np.empty((count, 2))
-    mx = np.empty(count)
-    my = np.empty(count)
-    for r in range(count):
+    """The verdicts of environments e0..e1-1 (rows e0*agents.. of the (B*n, D) observations),
+    written into the output arrays; returns whether any agent there is overridden."""
+    for r in range(e0 * agents, e1 * agents):
         mx[r], my[r] = row_move(
             rows, actions, r, vel, dt, damping, sensitivity, mass, max_speed, low, high
         )
@@ -84,7 +74,7 @@ def builtin_verdicts(
     intervene = mode == MODE_INTERVENE
     terminate_mode = mode == MODE_TERMINATE
     any_override = False
-    for b in range(batch):
+    for b in range(e0, e1):
         any_unsafe = False
         for r in range(b * agents, (b + 1) * agents):
             flag = False
@@ -111,12 +101,78 @@ def builtin_verdicts(
             applied[r, 0] = actions[r, 0]
             applied[r, 1] = actions[r, 1]
         terminate[b] = any_unsafe & terminate_mode
+    return any_override
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _outputs(batch, agents, categories):
+    count = batch * agents
+    unsafe = np.zeros((count, categories), dtype=np.bool_)
+    overridden = np.empty(count, dtype=np.bool_)
+    terminate = np.empty(batch, dtype=np.bool_)
+    applied = np.empty((count, 2))
+    return unsafe, overridden, terminate, applied, np.empty(count), np.empty(count)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def builtin_verdicts(
+    observations, proposed, thresholds, col_index, cross_index, mode,
+    ray_start, ray_x, ray_y, other_columns, vel,
+    dt, damping, sensitivity, mass, max_speed, low, high,
+):  # fmt: skip
+    """observations (B, n, D), proposed (B, n, 2), C-contiguous float64 ->
+    unsafe (B, n, C), overridden (B, n), terminate (B,), applied (B, n, 2), any_override.
+
+    col_index / cross_index: the column of I_col / I_cross among the categories, or -1 when the
+    shield does not use that metric.  ray_x, ray_y: the ray directions' components (K-tuples);
+    other_columns: the column of each neighbour's relative x (J-tuple).  `applied` holds the
+    proposals; `apply_backup` then overwrites the overridden agents' rows.
+    """
+    batch, agents, categories = observations.shape[0], observations.shape[1], thresholds.shape[0]
+    rows = observations.reshape(batch * agents, observations.shape[2])
+    unsafe, overridden, terminate, applied, mx, my = _outputs(batch, agents, categories)
+    any_override = judge_range(
+        0, batch, agents, rows, proposed.reshape(batch * agents, 2), thresholds,
+        col_index, cross_index, mode, ray_start, ray_x, ray_y, other_columns, vel,
+        dt, damping, sensitivity, mass, max_speed, low, high,
+        unsafe, overridden, terminate, applied, mx, my,
+    )  # fmt: skip
     return (
-        unsafe.reshape(batch, agents, thresholds.shape[0]),
+        unsafe.reshape(batch, agents, categories),
         overridden.reshape(batch, agents),
         terminate,
         applied.reshape(batch, agents, 2),
         any_override,
+    )
+
+
+@numba.njit(cache=True, error_model="numpy", parallel=True)
+def builtin_verdicts_parallel(
+    observations, proposed, thresholds, col_index, cross_index, mode,
+    ray_start, ray_x, ray_y, other_columns, vel,
+    dt, damping, sensitivity, mass, max_speed, low, high,
+):  # fmt: skip
+    """builtin_verdicts in chunks of CHUNK environments on numba's threads (each element is
+    computed alone, so the results do not depend on the thread count)."""
+    batch, agents, categories = observations.shape[0], observations.shape[1], thresholds.shape[0]
+    rows = observations.reshape(batch * agents, observations.shape[2])
+    actions = proposed.reshape(batch * agents, 2)
+    unsafe, overridden, terminate, applied, mx, my = _outputs(batch, agents, categories)
+    chunks = (batch + CHUNK - 1) // CHUNK
+    overrides = np.zeros(chunks, dtype=np.bool_)
+    for c in numba.prange(chunks):
+        overrides[c] = judge_range(
+            c * CHUNK, min((c + 1) * CHUNK, batch), agents, rows, actions, thresholds,
+            col_index, cross_index, mode, ray_start, ray_x, ray_y, other_columns, vel,
+            dt, damping, sensitivity, mass, max_speed, low, high,
+            unsafe, overridden, terminate, applied, mx, my,
+        )  # fmt: skip
+    return (
+        unsafe.reshape(batch, agents, categories),
+        overridden.reshape(batch, agents),
+        terminate,
+        applied.reshape(batch, agents, 2),
+        overrides.any(),
     )
 
 
