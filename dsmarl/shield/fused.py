@@ -8,8 +8,10 @@ I_m and compares it with th_m (tests check this bit for bit); what is saved:
 - the displacement is computed once per agent for all categories, in a pass of its own (a loop
   LLVM vectorizes; inside the per-agent loop its sqrt and division stall everything after them);
 - the ray and neighbour counts are compile-time constants (tuples), so the per-agent loops unroll;
-- I_cross <= th_cross is decided without a square root or a division for neighbours clearly
-  beyond the threshold (`_certainly_clear`); only the others get the exact term;
+- a step moves an agent at most max_speed * dt, so rays reading more than th_col + that, and
+  neighbours farther than th_cross + that, cannot be unsafe and need no term at all;
+- for nearer neighbours I_cross <= th_cross is decided without a square root or a division when
+  it is clear by a margin (`_certainly_clear`); only the others get the exact term;
 - the backup runs in a kernel of its own, for the agents it overrides only.
 
 The metric values themselves are not computed here: `DynamicShield.apply(..., with_values=True)`
@@ -71,6 +73,12 @@ def judge_range(
     th_col = thresholds[col_index] if col_index >= 0 else 0.0
     th_cross = thresholds[cross_index] if cross_index >= 0 else 0.0
     th2_cross = th_cross * th_cross
+    # A step moves at most max_speed * dt, so a ray reading or a neighbour farther than
+    # th + max_speed * dt (plus a margin far above rounding) cannot be unsafe: no term needed.
+    step = max_speed * dt
+    reach_col = th_col + step + _MARGIN * (abs(th_col) + step)
+    reach_cross = th_cross + step + _MARGIN * (abs(th_cross) + step)
+    far2_cross = reach_cross * reach_cross if reach_cross > 0.0 else np.inf
     intervene = mode == MODE_INTERVENE
     terminate_mode = mode == MODE_TERMINATE
     any_override = False
@@ -79,18 +87,24 @@ def judge_range(
         for r in range(b * agents, (b + 1) * agents):
             flag = False
             if col_index >= 0:
-                col = np.inf
+                nearest = np.inf
                 for k in range(len(ray_x)):
-                    col = min(
-                        col, ray_term(rows[r, ray_start + k], ray_x[k], ray_y[k], mx[r], my[r])
-                    )
-                flag = col <= th_col
+                    nearest = min(nearest, rows[r, ray_start + k])
+                if not nearest > reach_col:
+                    col = np.inf
+                    for k in range(len(ray_x)):
+                        col = min(
+                            col, ray_term(rows[r, ray_start + k], ray_x[k], ray_y[k], mx[r], my[r])
+                        )
+                    flag = col <= th_col
                 unsafe[r, col_index] = flag
             if cross_index >= 0:
                 near = False
                 for j in range(len(other_columns)):
                     rx = rows[r, other_columns[j]]
                     ry = rows[r, other_columns[j] + 1]
+                    if rx * rx + ry * ry > far2_cross:
+                        continue
                     if not _certainly_clear(rx, ry, mx[r], my[r], th_cross, th2_cross):
                         near = near | (agent_term(rx, ry, mx[r], my[r]) <= th_cross)
                 unsafe[r, cross_index] = near
