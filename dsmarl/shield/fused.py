@@ -5,11 +5,11 @@ user-registered metrics or backups take the general path.  The verdicts (`unsafe
 `terminate`) and the applied actions are exactly those of the general path, which computes every
 I_m and compares it with th_m (tests check this bit for bit); what is saved:
 
-- the displacement is computed once per agent for all categories, in a pass of its own (a loop
-  LLVM vectorizes; inside the per-agent loop its sqrt and division stall everything after them);
-- the ray and neighbour counts are compile-time constants (tuples), so the per-agent loops unroll;
 - a step moves an agent at most max_speed * dt, so rays reading more than th_col + that, and
-  neighbours farther than th_cross + that, cannot be unsafe and need no term at all;
+  neighbours farther than th_cross + that, cannot be unsafe and need no term at all; an agent
+  with none nearer needs not even its displacement (which costs a sqrt and a division);
+- the displacement, where needed, is computed once for all categories;
+- the ray and neighbour counts are compile-time constants (tuples), so the per-agent loops unroll;
 - for nearer neighbours I_cross <= th_cross is decided without a square root or a division when
   it is clear by a margin (`_certainly_clear`); only the others get the exact term;
 - the backup runs in a kernel of its own, for the agents it overrides only.
@@ -62,14 +62,10 @@ def judge_range(
     e0, e1, agents, rows, actions, thresholds, col_index, cross_index, mode,
     ray_start, ray_x, ray_y, other_columns, vel,
     dt, damping, sensitivity, mass, max_speed, low, high,
-    unsafe, overridden, terminate, applied, mx, my,
+    unsafe, overridden, terminate, applied,
 ):  # fmt: skip
     """The verdicts of environments e0..e1-1 (rows e0*agents.. of the (B*n, D) observations),
     written into the output arrays; returns whether any agent there is overridden."""
-    for r in range(e0 * agents, e1 * agents):
-        mx[r], my[r] = row_move(
-            rows, actions, r, vel, dt, damping, sensitivity, mass, max_speed, low, high
-        )
     th_col = thresholds[col_index] if col_index >= 0 else 0.0
     th_cross = thresholds[cross_index] if cross_index >= 0 else 0.0
     th2_cross = th_cross * th_cross
@@ -85,30 +81,47 @@ def judge_range(
     for b in range(e0, e1):
         any_unsafe = False
         for r in range(b * agents, (b + 1) * agents):
-            flag = False
+            # Which rays and neighbours could a step bring within the threshold? Usually none.
+            # (Written out here: moved into a helper function, this loop ran 2x slower.)
+            rays_near = False
             if col_index >= 0:
                 nearest = np.inf
                 for k in range(len(ray_x)):
                     nearest = min(nearest, rows[r, ray_start + k])
-                if not nearest > reach_col:
-                    col = np.inf
-                    for k in range(len(ray_x)):
-                        col = min(
-                            col, ray_term(rows[r, ray_start + k], ray_x[k], ray_y[k], mx[r], my[r])
-                        )
-                    flag = col <= th_col
-                unsafe[r, col_index] = flag
+                rays_near = not nearest > reach_col  # `not >`: NaN is judged exactly
+            others_near = False
             if cross_index >= 0:
-                near = False
                 for j in range(len(other_columns)):
                     rx = rows[r, other_columns[j]]
                     ry = rows[r, other_columns[j] + 1]
-                    if rx * rx + ry * ry > far2_cross:
-                        continue
-                    if not _certainly_clear(rx, ry, mx[r], my[r], th_cross, th2_cross):
-                        near = near | (agent_term(rx, ry, mx[r], my[r]) <= th_cross)
-                unsafe[r, cross_index] = near
-                flag = flag | near
+                    others_near = others_near | (not rx * rx + ry * ry > far2_cross)
+            col_unsafe = False
+            cross_unsafe = False
+            if rays_near | others_near:
+                # Only now the displacement: its square root and division are the costly part.
+                mx, my = row_move(
+                    rows, actions, r, vel, dt, damping, sensitivity, mass, max_speed, low, high
+                )
+                if rays_near:
+                    col = np.inf
+                    for k in range(len(ray_x)):
+                        term = ray_term(rows[r, ray_start + k], ray_x[k], ray_y[k], mx, my)
+                        col = min(col, term)
+                    col_unsafe = col <= th_col
+                if others_near:
+                    for j in range(len(other_columns)):
+                        rx = rows[r, other_columns[j]]
+                        ry = rows[r, other_columns[j] + 1]
+                        if rx * rx + ry * ry > far2_cross:
+                            continue
+                        if not _certainly_clear(rx, ry, mx, my, th_cross, th2_cross):
+                            term = agent_term(rx, ry, mx, my)
+                            cross_unsafe = cross_unsafe | (term <= th_cross)
+            if col_index >= 0:
+                unsafe[r, col_index] = col_unsafe
+            if cross_index >= 0:
+                unsafe[r, cross_index] = cross_unsafe
+            flag = col_unsafe | cross_unsafe
             any_unsafe = any_unsafe | flag
             overridden[r] = flag & intervene
             any_override = any_override | overridden[r]
@@ -124,8 +137,7 @@ def _outputs(batch, agents, categories):
     unsafe = np.zeros((count, categories), dtype=np.bool_)
     overridden = np.empty(count, dtype=np.bool_)
     terminate = np.empty(batch, dtype=np.bool_)
-    applied = np.empty((count, 2))
-    return unsafe, overridden, terminate, applied, np.empty(count), np.empty(count)
+    return unsafe, overridden, terminate, np.empty((count, 2))
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -144,12 +156,12 @@ def builtin_verdicts(
     """
     batch, agents, categories = observations.shape[0], observations.shape[1], thresholds.shape[0]
     rows = observations.reshape(batch * agents, observations.shape[2])
-    unsafe, overridden, terminate, applied, mx, my = _outputs(batch, agents, categories)
+    unsafe, overridden, terminate, applied = _outputs(batch, agents, categories)
     any_override = judge_range(
         0, batch, agents, rows, proposed.reshape(batch * agents, 2), thresholds,
         col_index, cross_index, mode, ray_start, ray_x, ray_y, other_columns, vel,
         dt, damping, sensitivity, mass, max_speed, low, high,
-        unsafe, overridden, terminate, applied, mx, my,
+        unsafe, overridden, terminate, applied,
     )  # fmt: skip
     return (
         unsafe.reshape(batch, agents, categories),
@@ -171,7 +183,7 @@ def builtin_verdicts_parallel(
     batch, agents, categories = observations.shape[0], observations.shape[1], thresholds.shape[0]
     rows = observations.reshape(batch * agents, observations.shape[2])
     actions = proposed.reshape(batch * agents, 2)
-    unsafe, overridden, terminate, applied, mx, my = _outputs(batch, agents, categories)
+    unsafe, overridden, terminate, applied = _outputs(batch, agents, categories)
     chunks = (batch + CHUNK - 1) // CHUNK
     overrides = np.zeros(chunks, dtype=np.bool_)
     for c in numba.prange(chunks):
@@ -179,7 +191,7 @@ def builtin_verdicts_parallel(
             c * CHUNK, min((c + 1) * CHUNK, batch), agents, rows, actions, thresholds,
             col_index, cross_index, mode, ray_start, ray_x, ray_y, other_columns, vel,
             dt, damping, sensitivity, mass, max_speed, low, high,
-            unsafe, overridden, terminate, applied, mx, my,
+            unsafe, overridden, terminate, applied,
         )  # fmt: skip
     return (
         unsafe.reshape(batch, agents, categories),
