@@ -13,6 +13,14 @@ class RewardSpec(SpecModel):
     progress: float = Field(
         10.0, description="Weight of the decrease of distance to the target centre."
     )
+    progress_radius: float = Field(
+        0.0,
+        ge=0,
+        description=(
+            "Progress is the decrease of the distance to the circle of this radius around the "
+            "target centre (0: to the centre itself); inside it there is no progress to make."
+        ),
+    )
     flock: float = Field(
         0.1,
         ge=0,

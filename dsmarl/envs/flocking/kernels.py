@@ -54,7 +54,8 @@ W_SUCCESS = 26
 W_CRASH = 27
 W_OUT = 28
 W_SHARED = 29
-N_PARAMS = 30
+PROGRESS_R = 30
+N_PARAMS = 31
 
 # Rows of the per-environment flag array (7, B).
 F_DONE = 0
@@ -107,6 +108,7 @@ def pack_params(spec) -> np.ndarray:
         W_CRASH: r.crash,
         W_OUT: r.out_of_arena,
         W_SHARED: 1.0 if r.shared else 0.0,
+        PROGRESS_R: r.progress_radius,
     }
     for index, value in values.items():
         p[index] = value
@@ -254,7 +256,9 @@ def step_range(
         for i in range(n):
             dx = target[k, 0] - pos[k, i, 0]
             dy = target[k, 1] - pos[k, i, 1]
-            before = np.sqrt(dx * dx + dy * dy)
+            # Progress is measured to the circle of radius progress_radius around the target
+            # centre: inside it there is nothing more to gain.
+            before = max(np.sqrt(dx * dx + dy * dy) - p[PROGRESS_R], 0.0)
             ax = min(max(actions[k, i, 0], -fmax), fmax)
             ay = min(max(actions[k, i, 1], -fmax), fmax)
             vx = keep * vel[k, i, 0] + ax * gain
@@ -273,7 +277,7 @@ def step_range(
             dx = target[k, 0] - x
             dy = target[k, 1] - y
             after2 = dx * dx + dy * dy
-            own = before - np.sqrt(after2)
+            own = before - max(np.sqrt(after2) - p[PROGRESS_R], 0.0)
             progress += own
             rewards[k, i] = own  # this agent's progress, until the reward is assembled below
             if after2 > tr2:
