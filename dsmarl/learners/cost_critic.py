@@ -81,7 +81,7 @@ class CostCritic:
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         if self.grad_clip is not None:
-            clip_group_grad_norms_(list(self.net.parameters()), self.n_agents, self.grad_clip)
+            clip_group_grad_norms_(self.net.param_list, self.n_agents, self.grad_clip)
         self.optimizer.step()
         self.target.soft_update_from(self.net, self.tau)
         return loss.detach()

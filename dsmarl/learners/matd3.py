@@ -263,11 +263,13 @@ class MATD3:
             penalty = raw.pow(2).mean(dim=(1, 2)).sum()
             actor_loss = actor_loss + self.spec.actor_preactivation_penalty * penalty
         loss = self._check("actor_loss", actor_loss)
-        params = list(self.actor.parameters())
+        params = list(self.actor.param_list)
         # autograd.grad w.r.t. the actors only: the critics' weight gradients are never computed.
         grads = torch.autograd.grad(actor_loss, params)
         for p, g in zip(params, grads, strict=True):
-            p.grad = g
+            # .backward() gives a gradient the parameter's strides; a direct assignment must too:
+            # torch's fused CPU Adam mis-steps a strided gradient (checked on torch 2.13).
+            p.grad = g.contiguous()
         self._clip("actor", self.actor)
         self.actor_optimizer.step()
         self.actor_steps += 1
@@ -276,7 +278,7 @@ class MATD3:
     def _clip(self, name: str, net: StackedMLP) -> None:
         """Per-network gradient-norm clip; a non-finite gradient stops before the optimizer step."""
         if self.spec.grad_clip is not None:
-            norms = clip_group_grad_norms_(list(net.parameters()), net.groups, self.spec.grad_clip)
+            norms = clip_group_grad_norms_(net.param_list, net.groups, self.spec.grad_clip)
             if not bool(torch.isfinite(norms).all()):
                 raise NonFiniteError(
                     f"{name} gradient norm is non-finite at critic step {self.critic_steps + 1}: "
@@ -295,7 +297,7 @@ class MATD3:
     def _check_parameters(self) -> None:
         nets = [self.actor, self.critic] + ([self.cost_critic.net] if self.cost_critic else [])
         # one fused norm kernel over all parameters: cheap enough to run after every step
-        norms = torch._foreach_norm([p.detach() for net in nets for p in net.parameters()])
+        norms = torch._foreach_norm([p.detach() for net in nets for p in net.param_list])
         if not bool(torch.isfinite(torch.stack(norms)).all()):
             raise NonFiniteError(
                 f"a network parameter became non-finite at step {self.critic_steps}"

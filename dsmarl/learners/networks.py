@@ -41,6 +41,19 @@ class StackedMLP(nn.Module):
             b = torch.empty(groups, 1, fan_out).uniform_(-bound, bound, generator=generator)
             self.weights.append(nn.Parameter(w))
             self.biases.append(nn.Parameter(b))
+        self._cache_parameters()
+
+    def _cache_parameters(self) -> None:
+        # Plain tuples of the Parameter objects: reading a ParameterList or calling parameters()
+        # costs microseconds each, dozens of times per update round. (load_state_dict updates
+        # parameters in place, deepcopy maps the tuples to the copies, _apply refreshes them.)
+        self.layers = tuple(zip(self.weights, self.biases, strict=True))
+        self.param_list = (*self.weights, *self.biases)  # the order of parameters()
+
+    def _apply(self, fn, recurse=True):
+        module = super()._apply(fn, recurse)
+        self._cache_parameters()  # .to() / .cuda() may replace the Parameter objects
+        return module
 
     def forward(self, x: torch.Tensor, groups: slice | None = None) -> torch.Tensor:
         """x (G, B, in) per-group inputs, or (B, in) one input shared by every group -> (G, B, out).
@@ -55,7 +68,9 @@ class StackedMLP(nn.Module):
     def first_layer(self, x: torch.Tensor, groups: slice | None = None) -> torch.Tensor:
         """The first affine layer (W_1^T x + b_1, before its ReLU), feature-major (G, h_1, B)."""
         sl = groups if groups is not None else slice(None)
-        w, b = next(iter(self.weights))[sl], next(iter(self.biases))[sl]
+        # Always through a slice, even a full one: autograd.grad then returns the weight gradient
+        # contiguous, as the parameter (through the bare transpose it would be strided).
+        w, b = self.layers[0][0][sl], self.layers[0][1][sl]
         if x.dim() == 3:
             return torch.baddbmm(b.transpose(1, 2), w.transpose(1, 2), x.transpose(1, 2))
         # Shared input: one (G*h_1, in) @ (in, B) matmul for all groups instead of G copies.
@@ -67,12 +82,8 @@ class StackedMLP(nn.Module):
         """ReLU and the remaining layers on a feature-major first_layer output -> (G, B, out)."""
         sl = groups if groups is not None else slice(None)
         x = pre
-        # Iterating a ParameterList is cheap; slicing one (`self.weights[1:]`) builds a new
-        # module each call, which cost more than the arithmetic of acting.
-        layers = zip(self.weights, self.biases, strict=True)
-        next(layers)
-        for w, b in layers:
-            w, b = w[sl], b[sl]
+        for w, b in self.layers[1:]:
+            w, b = w[sl], b[sl]  # a slice, as in first_layer
             if w.shape[2] == 1:
                 # A single output (a critic's Q): a weighted sum over features. As a product its
                 # backward would be a rank-1 bmm (inner dimension 1), slow on CPU.
