@@ -17,7 +17,6 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-import numba
 import numpy as np
 
 from dsmarl.shield import fused
@@ -177,10 +176,10 @@ class DynamicShield:
         self, obs: np.ndarray, act: np.ndarray, th: np.ndarray, mode: str
     ) -> ShieldDecision:
         verdicts, backup = self._fused_args  # type: ignore[misc]
-        # Chunks over numba's threads pay only for large batches (as in the environment).
-        parallel = obs.shape[0] >= fused.PARALLEL_MIN_ENVS and numba.get_num_threads() > 1
-        kernel = fused.builtin_verdicts_parallel if parallel else fused.builtin_verdicts
-        unsafe, overridden, terminate, applied, any_override = kernel(obs, act, th, *verdicts[mode])
+        # One thread: a prange over chunks of environments ran no faster on two threads here.
+        unsafe, overridden, terminate, applied, any_override = fused.builtin_verdicts(
+            obs, act, th, *verdicts[mode]
+        )
         if mode == "terminate":
             applied = act  # the proposals, unchanged (not to be applied where terminated)
         elif any_override:

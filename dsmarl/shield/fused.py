@@ -29,11 +29,6 @@ from dsmarl.shield.metrics import agent_term, ray_term, row_move
 MODE_TERMINATE = 0
 MODE_INTERVENE = 1
 
-# Batches of at least PARALLEL_MIN_ENVS environments are judged in chunks of CHUNK on numba's
-# threads (the environment's own step uses the same sizes).
-PARALLEL_MIN_ENVS = 256
-CHUNK = 64
-
 # Relative margin of `_certainly_clear`, far above the ~1e-15 rounding of either formula.
 _MARGIN = 1e-9
 
@@ -169,36 +164,6 @@ def builtin_verdicts(
         terminate,
         applied.reshape(batch, agents, 2),
         any_override,
-    )
-
-
-@numba.njit(cache=True, error_model="numpy", parallel=True)
-def builtin_verdicts_parallel(
-    observations, proposed, thresholds, col_index, cross_index, mode,
-    ray_start, ray_x, ray_y, other_columns, vel,
-    dt, damping, sensitivity, mass, max_speed, low, high,
-):  # fmt: skip
-    """builtin_verdicts in chunks of CHUNK environments on numba's threads (each element is
-    computed alone, so the results do not depend on the thread count)."""
-    batch, agents, categories = observations.shape[0], observations.shape[1], thresholds.shape[0]
-    rows = observations.reshape(batch * agents, observations.shape[2])
-    actions = proposed.reshape(batch * agents, 2)
-    unsafe, overridden, terminate, applied = _outputs(batch, agents, categories)
-    chunks = (batch + CHUNK - 1) // CHUNK
-    overrides = np.zeros(chunks, dtype=np.bool_)
-    for c in numba.prange(chunks):
-        overrides[c] = judge_range(
-            c * CHUNK, min((c + 1) * CHUNK, batch), agents, rows, actions, thresholds,
-            col_index, cross_index, mode, ray_start, ray_x, ray_y, other_columns, vel,
-            dt, damping, sensitivity, mass, max_speed, low, high,
-            unsafe, overridden, terminate, applied,
-        )  # fmt: skip
-    return (
-        unsafe.reshape(batch, agents, categories),
-        overridden.reshape(batch, agents),
-        terminate,
-        applied.reshape(batch, agents, 2),
-        overrides.any(),
     )
 
 

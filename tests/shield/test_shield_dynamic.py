@@ -229,19 +229,3 @@ def test_fused_cross_verdict_at_the_threshold(seed, ulps, negative) -> None:
     decision = SHIELD.apply(obs, actions, th, "intervene")
     np.testing.assert_array_equal(decision.unsafe[..., 1], values[..., 1] <= th_cross)
     assert decision.unsafe[b, i, 1] == (ulps >= 0)
-
-
-def test_parallel_verdicts_equal_serial() -> None:
-    # The chunked kernel (numba threads > 1, large batches) computes each element alone.
-    from dsmarl.shield import fused
-
-    rng = np.random.default_rng(7)
-    batch = fused.PARALLEL_MIN_ENVS + fused.CHUNK // 2  # a partial last chunk
-    obs, actions = observations(rng, batch), rng.uniform(-1.2, 1.2, (batch, 3, 2))
-    verdicts, _ = SHIELD._fused_args
-    for mode in ("terminate", "intervene"):
-        args = (obs, actions, np.array([0.4, 0.3]), *verdicts[mode])
-        serial, parallel = fused.builtin_verdicts(*args), fused.builtin_verdicts_parallel(*args)
-        assert serial[4] == parallel[4]
-        for a, b in zip(serial[:4], parallel[:4], strict=True):
-            np.testing.assert_array_equal(a, b)
