@@ -146,6 +146,8 @@ def test_eval_and_render_commands_on_a_finished_run(reference_run: Path, tmp_pat
     assert gif.read_bytes()[:6] in (b"GIF89a", b"GIF87a")
 
 
+# The test's huge rewards overflow float32 on purpose.
+@pytest.mark.filterwarnings("ignore:overflow encountered in cast:RuntimeWarning")
 def test_non_finite_values_fail_the_run_and_keep_the_last_checkpoint(tmp_path: Path):
     from dsmarl.spec import load_spec
     from dsmarl.training import RunFailed
