@@ -39,8 +39,8 @@ class ShieldDecision:
     unsafe: np.ndarray  # (B, n, C) bool: I_m <= th_m
     terminate: np.ndarray  # (B,) bool: terminate mode and some agent unsafe
     overridden: np.ndarray  # (B, n) bool: intervene mode and the agent unsafe in some category
-    # (B, n, C) the metrics I_m: always on the general path, on request (with_values) on the
-    # built-in one, never in mode none
+    # (B, n, C) the metrics I_m, only when apply(..., with_values=True) asked for them (never in
+    # mode none: nothing is judged)
     values: np.ndarray | None
 
 
@@ -166,11 +166,11 @@ class DynamicShield:
                 f"got {obs.shape}, {act.shape}"
             )
         if self._fused_args is None:
-            return self._apply_general(obs, act, th, mode)
-        decision = self._apply_fused(obs, act, th, mode)
-        if with_values:
-            return dataclasses.replace(decision, values=self.evaluate(obs, act))
-        return decision
+            decision, values = self._apply_general(obs, act, th, mode)
+        else:
+            decision = self._apply_fused(obs, act, th, mode)
+            values = self.evaluate(obs, act) if with_values else None
+        return dataclasses.replace(decision, values=values) if with_values else decision
 
     def _apply_fused(
         self, obs: np.ndarray, act: np.ndarray, th: np.ndarray, mode: str
@@ -188,19 +188,17 @@ class DynamicShield:
 
     def _apply_general(
         self, obs: np.ndarray, act: np.ndarray, th: np.ndarray, mode: str
-    ) -> ShieldDecision:
-        """Any registered metrics and backup: one vectorized call each."""
+    ) -> tuple[ShieldDecision, np.ndarray]:
+        """Any registered metrics and backup: one vectorized call each. Also returns the values."""
         batch, agents = act.shape[0], act.shape[1]
         values = self.evaluate(obs, act)
         unsafe = values <= th  # the paper's "I_m <= th_m is unsafe by threshold"
         agent_unsafe = unsafe.any(axis=2)
         if mode == "terminate":
-            return ShieldDecision(
-                act, unsafe, agent_unsafe.any(axis=1), np.zeros((batch, agents), dtype=bool),
-                values,
-            )  # fmt: skip
+            no_override = np.zeros((batch, agents), dtype=bool)
+            return ShieldDecision(act, unsafe, agent_unsafe.any(axis=1), no_override, None), values
         no_termination = np.zeros(batch, dtype=bool)
         if not agent_unsafe.any():  # the backup is evaluated only when some agent needs it
-            return ShieldDecision(act, unsafe, no_termination, agent_unsafe, values)
+            return ShieldDecision(act, unsafe, no_termination, agent_unsafe, None), values
         applied = np.where(agent_unsafe[:, :, None], self.backup(obs), act)
-        return ShieldDecision(applied, unsafe, no_termination, agent_unsafe, values)
+        return ShieldDecision(applied, unsafe, no_termination, agent_unsafe, None), values

@@ -205,8 +205,9 @@ def test_fused_path_equals_general_path(seed, mode) -> None:
     rng = np.random.default_rng(seed)
     obs, actions = observations(rng, 16), rng.uniform(-1.3, 1.3, (16, 3, 2))
     th = rng.uniform(0, 1, 2)
-    a = general.apply(obs, actions, th, mode)
+    a = general.apply(obs, actions, th, mode, with_values=True)
     b = one_pass.apply(obs, actions, th, mode, with_values=True)
+    assert general.apply(obs, actions, th, mode).values is None  # the same on both paths
     for field in ("actions", "unsafe", "terminate", "overridden", "values"):
         np.testing.assert_array_equal(getattr(a, field), getattr(b, field), err_msg=field)
 
