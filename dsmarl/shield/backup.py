@@ -38,7 +38,13 @@ import numpy as np
 from dsmarl.shield.context import ShieldContext
 from dsmarl.spec.registry import register_backup_policy
 
-__all__ = ["MIN_DISTANCE", "repulsive_action", "repulsive_action_kernel", "repulsive_field"]
+__all__ = [
+    "MIN_DISTANCE",
+    "repulsive_action",
+    "repulsive_action_kernel",
+    "repulsive_field",
+    "repulsive_where",
+]
 
 MIN_DISTANCE = 1e-6
 
@@ -116,18 +122,24 @@ def repulsive_action(
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _repulsive_batch(
-    rows, ray_start, directions, others_start, n_others, d_col, d_cross, gain, low, high
-):
-    out = np.empty((rows.shape[0], 2))
-    for r in range(rows.shape[0]):
-        ax, ay = repulsive_action_kernel(
-            rows, ray_start, directions, rows, others_start, n_others, r,
-            d_col, d_cross, gain, low, high,
-        )  # fmt: skip
-        out[r, 0] = ax
-        out[r, 1] = ay
-    return out
+def repulsive_where(
+    observations, mask, out, ray_start, directions, others_start, n_others,
+    d_col, d_cross, gain, low, high,
+):  # fmt: skip
+    """out[b, i] = the repulsive action of agent i in environment b wherever mask[b, i];
+    observations (B, n, D), mask (B, n) bool, out (B, n, 2) written in place."""
+    count = observations.shape[0] * observations.shape[1]
+    rows = observations.reshape(count, observations.shape[2])
+    flags = mask.reshape(count)
+    actions = out.reshape(count, 2)
+    for r in range(count):
+        if flags[r]:
+            ax, ay = repulsive_action_kernel(
+                rows, ray_start, directions, rows, others_start, n_others, r,
+                d_col, d_cross, gain, low, high,
+            )  # fmt: skip
+            actions[r, 0] = ax
+            actions[r, 1] = ay
 
 
 @register_backup_policy("repulsive_field")
@@ -139,8 +151,11 @@ def repulsive_field(
     if obs.ndim != 3:
         raise ValueError(f"observations must have shape (B, n, D), got {obs.shape}")
     layout = context.layout
-    return _repulsive_batch(
-        obs.reshape(-1, obs.shape[2]),
+    out = np.empty((*obs.shape[:2], 2))
+    repulsive_where(
+        obs,
+        np.ones(obs.shape[:2], dtype=np.bool_),
+        out,
         layout.rays.start,
         np.array(layout.ray_directions, dtype=np.float64),  # writable: one numba type
         layout.others.start,
@@ -150,4 +165,5 @@ def repulsive_field(
         float(backup_spec.gain),
         float(context.action_low),
         float(context.action_high),
-    ).reshape((*obs.shape[:2], 2))
+    )
+    return out

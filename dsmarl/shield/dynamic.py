@@ -12,7 +12,6 @@ current thresholds and terminate or intervene.
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -20,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from dsmarl.shield import fused
-from dsmarl.shield.backup import repulsive_field
+from dsmarl.shield.backup import repulsive_field, repulsive_where
 from dsmarl.shield.context import ShieldContext
 from dsmarl.shield.metrics import agent_clearance_metric, obstacle_clearance_metric
 from dsmarl.spec.registry import backup_policies, metrics
@@ -166,11 +165,14 @@ class DynamicShield:
                 f"got {obs.shape}, {act.shape}"
             )
         if self._fused_args is None:
-            decision, values = self._apply_general(obs, act, th, mode)
+            decision = self._apply_general(obs, act, th, mode)  # it computes the values anyway
+            if not with_values:
+                decision.values = None
         else:
             decision = self._apply_fused(obs, act, th, mode)
-            values = self.evaluate(obs, act) if with_values else None
-        return dataclasses.replace(decision, values=values) if with_values else decision
+            if with_values:
+                decision.values = self.evaluate(obs, act)
+        return decision
 
     def _apply_fused(
         self, obs: np.ndarray, act: np.ndarray, th: np.ndarray, mode: str
@@ -183,22 +185,24 @@ class DynamicShield:
         if mode == "terminate":
             applied = act  # the proposals, unchanged (not to be applied where terminated)
         elif any_override:
-            fused.apply_backup(obs, overridden, applied, *backup)
+            repulsive_where(obs, overridden, applied, *backup)
         return ShieldDecision(applied, unsafe, terminate, overridden, None)
 
     def _apply_general(
         self, obs: np.ndarray, act: np.ndarray, th: np.ndarray, mode: str
-    ) -> tuple[ShieldDecision, np.ndarray]:
-        """Any registered metrics and backup: one vectorized call each. Also returns the values."""
+    ) -> ShieldDecision:
+        """Any registered metrics and backup: one vectorized call each."""
         batch, agents = act.shape[0], act.shape[1]
         values = self.evaluate(obs, act)
         unsafe = values <= th  # the paper's "I_m <= th_m is unsafe by threshold"
         agent_unsafe = unsafe.any(axis=2)
         if mode == "terminate":
-            no_override = np.zeros((batch, agents), dtype=bool)
-            return ShieldDecision(act, unsafe, agent_unsafe.any(axis=1), no_override, None), values
+            return ShieldDecision(
+                act, unsafe, agent_unsafe.any(axis=1), np.zeros((batch, agents), dtype=bool),
+                values,
+            )  # fmt: skip
         no_termination = np.zeros(batch, dtype=bool)
         if not agent_unsafe.any():  # the backup is evaluated only when some agent needs it
-            return ShieldDecision(act, unsafe, no_termination, agent_unsafe, None), values
+            return ShieldDecision(act, unsafe, no_termination, agent_unsafe, values)
         applied = np.where(agent_unsafe[:, :, None], self.backup(obs), act)
-        return ShieldDecision(applied, unsafe, no_termination, agent_unsafe, None), values
+        return ShieldDecision(applied, unsafe, no_termination, agent_unsafe, values)

@@ -12,7 +12,8 @@ I_m and compares it with th_m (tests check this bit for bit); what is saved:
 - the ray and neighbour counts are compile-time constants (tuples), so the per-agent loops unroll;
 - for nearer neighbours I_cross <= th_cross is decided without a square root or a division when
   it is clear by a margin (`_certainly_clear`); only the others get the exact term;
-- the backup runs in a kernel of its own, for the agents it overrides only.
+- the backup (`backup.repulsive_where`) runs in a kernel of its own, for the agents it
+  overrides only.
 
 The metric values themselves are not computed here: `DynamicShield.apply(..., with_values=True)`
 computes them with the general kernels.
@@ -23,7 +24,6 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from dsmarl.shield.backup import repulsive_action_kernel
 from dsmarl.shield.metrics import agent_term, ray_term, row_move
 
 MODE_TERMINATE = 0
@@ -52,15 +52,27 @@ def _certainly_clear(rx, ry, mx, my, th, th2):
     return clear & (s > 0.0)  # s = 0 (coincident agents) or NaN: decide exactly
 
 
-@numba.njit(cache=True, inline="always", error_model="numpy")
-def judge_range(
-    e0, e1, agents, rows, actions, thresholds, col_index, cross_index, mode,
+@numba.njit(cache=True, error_model="numpy")
+def builtin_verdicts(
+    observations, proposed, thresholds, col_index, cross_index, mode,
     ray_start, ray_x, ray_y, other_columns, vel,
     dt, damping, sensitivity, mass, max_speed, low, high,
-    unsafe, overridden, terminate, applied,
 ):  # fmt: skip
-    """The verdicts of environments e0..e1-1 (rows e0*agents.. of the (B*n, D) observations),
-    written into the output arrays; returns whether any agent there is overridden."""
+    """observations (B, n, D), proposed (B, n, 2), C-contiguous float64 ->
+    unsafe (B, n, C), overridden (B, n), terminate (B,), applied (B, n, 2), any_override.
+
+    col_index / cross_index: the column of I_col / I_cross among the categories, or -1 when the
+    shield does not use that metric.  ray_x, ray_y: the ray directions' components (K-tuples);
+    other_columns: the column of each neighbour's relative x (J-tuple).  `applied` holds the
+    proposals; `backup.repulsive_where` then overwrites the overridden agents' rows.
+    """
+    batch, agents, categories = observations.shape[0], observations.shape[1], thresholds.shape[0]
+    rows = observations.reshape(batch * agents, observations.shape[2])
+    actions = proposed.reshape(batch * agents, 2)
+    unsafe = np.zeros((batch * agents, categories), dtype=np.bool_)
+    overridden = np.empty(batch * agents, dtype=np.bool_)
+    terminate = np.empty(batch, dtype=np.bool_)
+    applied = np.empty((batch * agents, 2))
     th_col = thresholds[col_index] if col_index >= 0 else 0.0
     th_cross = thresholds[cross_index] if cross_index >= 0 else 0.0
     th2_cross = th_cross * th_cross
@@ -73,7 +85,7 @@ def judge_range(
     intervene = mode == MODE_INTERVENE
     terminate_mode = mode == MODE_TERMINATE
     any_override = False
-    for b in range(e0, e1):
+    for b in range(batch):
         any_unsafe = False
         for r in range(b * agents, (b + 1) * agents):
             # Which rays and neighbours could a step bring within the threshold? Usually none.
@@ -123,41 +135,6 @@ def judge_range(
             applied[r, 0] = actions[r, 0]
             applied[r, 1] = actions[r, 1]
         terminate[b] = any_unsafe & terminate_mode
-    return any_override
-
-
-@numba.njit(cache=True, error_model="numpy")
-def _outputs(batch, agents, categories):
-    count = batch * agents
-    unsafe = np.zeros((count, categories), dtype=np.bool_)
-    overridden = np.empty(count, dtype=np.bool_)
-    terminate = np.empty(batch, dtype=np.bool_)
-    return unsafe, overridden, terminate, np.empty((count, 2))
-
-
-@numba.njit(cache=True, error_model="numpy")
-def builtin_verdicts(
-    observations, proposed, thresholds, col_index, cross_index, mode,
-    ray_start, ray_x, ray_y, other_columns, vel,
-    dt, damping, sensitivity, mass, max_speed, low, high,
-):  # fmt: skip
-    """observations (B, n, D), proposed (B, n, 2), C-contiguous float64 ->
-    unsafe (B, n, C), overridden (B, n), terminate (B,), applied (B, n, 2), any_override.
-
-    col_index / cross_index: the column of I_col / I_cross among the categories, or -1 when the
-    shield does not use that metric.  ray_x, ray_y: the ray directions' components (K-tuples);
-    other_columns: the column of each neighbour's relative x (J-tuple).  `applied` holds the
-    proposals; `apply_backup` then overwrites the overridden agents' rows.
-    """
-    batch, agents, categories = observations.shape[0], observations.shape[1], thresholds.shape[0]
-    rows = observations.reshape(batch * agents, observations.shape[2])
-    unsafe, overridden, terminate, applied = _outputs(batch, agents, categories)
-    any_override = judge_range(
-        0, batch, agents, rows, proposed.reshape(batch * agents, 2), thresholds,
-        col_index, cross_index, mode, ray_start, ray_x, ray_y, other_columns, vel,
-        dt, damping, sensitivity, mass, max_speed, low, high,
-        unsafe, overridden, terminate, applied,
-    )  # fmt: skip
     return (
         unsafe.reshape(batch, agents, categories),
         overridden.reshape(batch, agents),
@@ -165,23 +142,3 @@ def builtin_verdicts(
         applied.reshape(batch, agents, 2),
         any_override,
     )
-
-
-@numba.njit(cache=True, error_model="numpy")
-def apply_backup(
-    observations, overridden, applied, ray_start, directions, others_start, n_others,
-    d_col, d_cross, gain, low, high,
-):  # fmt: skip
-    """Overwrite applied[b, i] with the repulsive backup action wherever overridden[b, i]."""
-    count = observations.shape[0] * observations.shape[1]
-    rows = observations.reshape(count, observations.shape[2])
-    flags = overridden.reshape(count)
-    out = applied.reshape(count, 2)
-    for r in range(count):
-        if flags[r]:
-            ax, ay = repulsive_action_kernel(
-                rows, ray_start, directions, rows, others_start, n_others, r,
-                d_col, d_cross, gain, low, high,
-            )  # fmt: skip
-            out[r, 0] = ax
-            out[r, 1] = ay
