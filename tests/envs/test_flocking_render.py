@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from dsmarl.envs.flocking import VecFlockingEnv, render_frame, render_gif
+from dsmarl.envs.flocking import VecFlockingEnv, random_policy, render_frame, render_gif
+from dsmarl.envs.flocking.render import _last_state
 
 
 def test_frame_is_rgb():
@@ -37,3 +38,24 @@ def test_gif_random(tmp_path):
 def test_backup_without_callable_is_an_error(tmp_path):
     with pytest.raises(ValueError, match="backup_policy"):
         render_gif(tmp_path / "x.gif", "backup")
+
+
+def test_the_last_frame_shows_the_state_the_episode_ended_in():
+    # The environment auto-resets; the GIF's last frame is rebuilt from the final observation.
+    # A twin environment whose time limit is one step later has not ended: it holds that state.
+    ending, going_on = (
+        VecFlockingEnv(1, seed=4, max_steps=4),
+        VecFlockingEnv(1, seed=4, max_steps=5),
+    )
+    rng = np.random.default_rng(0)
+    ending.reset(seed=4)
+    going_on.reset(seed=4)
+    for _ in range(4):
+        actions = random_policy(rng, (1, 3, 2), 1.0)
+        before = ending.get_state()
+        result = ending.step(actions)
+        going_on.step(actions)
+    assert result.done[0] and not np.allclose(ending.positions, going_on.positions)
+    last = _last_state(before, result, ending)
+    np.testing.assert_allclose(last["positions"], going_on.positions, atol=1e-12)
+    assert last["steps"][0] == 4

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from dsmarl.envs.flocking.scripted import random_policy, scripted_policy
-from dsmarl.envs.flocking.vec_env import VecFlockingEnv
+from dsmarl.envs.flocking.vec_env import StepResult, VecFlockingEnv
 
 Policy = Callable[[np.ndarray], np.ndarray]
 _AGENT_COLOURS = ("tab:blue", "tab:orange", "tab:purple", "tab:brown", "tab:pink", "tab:olive")
@@ -55,6 +55,21 @@ def render_frame(env: VecFlockingEnv, index: int = 0, *, size_px: int = 480) -> 
     return np.asarray(canvas.buffer_rgba())[..., :3].copy()
 
 
+def _last_state(
+    before: Mapping[str, np.ndarray], result: StepResult, env: VecFlockingEnv
+) -> dict[str, np.ndarray]:
+    """The state an episode ended in, rebuilt after the environment's auto-reset.
+
+    The final observation holds p_target - p_i; target and obstacles are those before the step.
+    """
+    state = dict(before)
+    state["positions"] = (
+        before["target"][:, None, :] - result.final_observations[:, :, env.layout.target]
+    )
+    state["steps"] = result.episode_length.copy()
+    return state
+
+
 def _resolve_policy(
     policy: str | Policy, env: VecFlockingEnv, seed: int, backup_policy: Policy | None
 ) -> Policy:
@@ -94,18 +109,21 @@ def render_gif(
     options = dict(env_options or {})
     options.pop("num_envs", None)
     env = VecFlockingEnv(1, seed=seed, **options)
+    shown = VecFlockingEnv(1, seed=seed, **options)  # holds an ended episode's last state
     act = _resolve_policy(policy, env, seed, backup_policy)
     obs = env.reset(seed=seed)
-    frames = [render_frame(env, 0, size_px=size_px)]
+    frames = []
     for _ in range(episodes):
+        frames.append(render_frame(env, 0, size_px=size_px))
         while True:
+            before = env.get_state()
             result = env.step(act(obs))
             obs = result.observations
             if result.done[0]:
                 break
             frames.append(render_frame(env, 0, size_px=size_px))
-        # The environment has reset already: show the next episode's first frame.
-        frames.append(render_frame(env, 0, size_px=size_px))
+        shown.set_state(_last_state(before, result, env))
+        frames.append(render_frame(shown, 0, size_px=size_px))
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     images = [Image.fromarray(f) for f in frames]
