@@ -41,3 +41,14 @@ def test_the_lookahead_metric_with_horizon_one_is_the_papers_obstacle_clearance(
         obstacle_clearance_metric(observations, actions, context),
         atol=1e-12,
     )
+
+
+def test_the_learning_speed_specs_change_only_the_update_schedule():
+    # The README's learning-speed study: 4x the gradient steps at the same FLOPs per transition.
+    for name, base in [("maddpg", "maddpg.yaml"), ("ds-maddpg", "ds-maddpg.yaml")]:
+        study = load_spec(EXAMPLES / "learning-speed" / f"{name}-batch256-every25.yaml")
+        default = load_spec(EXAMPLES.parent / "specs" / "flocking" / base)
+        assert (study.learner.batch_size, study.learner.update_every) == (256, 25)
+        assert study.learner.batch_size * 100 // study.learner.update_every == 1024
+        changed = study.model_copy(update={"name": default.name, "learner": default.learner})
+        assert changed == default
