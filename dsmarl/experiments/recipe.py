@@ -35,6 +35,10 @@ class BudgetSpec(SpecModel):
     warmup: int | None = Field(
         None, ge=0, description="Learner warm-up transitions; null: the spec's."
     )
+    keep_final_checkpoints: bool | None = Field(
+        None,
+        description="Keep each finished run's checkpoints/latest.pt; null: the spec's (true).",
+    )
     description: str = Field("", description="What this budget is for, and its measured wall time.")
 
 

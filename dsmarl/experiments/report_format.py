@@ -46,13 +46,17 @@ def _row_seeds(row: RowResult) -> str:
     return f"{_ok_runs(row)}/{len(row.runs)}"
 
 
+# Budget fields that do not change a number of the report.
+_NOT_SETTINGS = ("description", "keep_final_checkpoints")
+
+
 def _budget_line(report: Report) -> str:
     parts = []
     if report.budget:
         settings = ", ".join(
             f"{key} {value}"
             for key, value in report.budget_settings.items()
-            if value not in (None, "") and key != "description"
+            if value not in (None, "") and key not in _NOT_SETTINGS
         )
         parts.append(f"budget `{report.budget}`" + (f" ({settings})" if settings else ""))
     parts.append("seeds " + ", ".join(str(seed) for seed in report.seeds))

@@ -71,6 +71,14 @@ class LoggingSpec(SpecModel):
     tensorboard: bool = Field(
         False, description="Also log to TensorBoard (needs tensorboard installed)."
     )
+    keep_final_checkpoint: bool = Field(
+        True,
+        description=(
+            "Keep checkpoints/latest.pt once the run has finished. It holds everything needed to "
+            "continue, the replay buffer too (about 0.5 GB at the paper's budget); a finished run "
+            "needs only checkpoints/policy.pt, which eval, render and the report read."
+        ),
+    )
 
 
 class ExperimentSpec(SpecModel):

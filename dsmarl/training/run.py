@@ -4,7 +4,8 @@
     RUN/manifest.json    status running / finished / failed, versions, seed, threads, timings
     RUN/metrics.csv      one row per window of N finished training episodes
     RUN/eval.json        the final evaluation, shielded and unshielded, and training totals
-    RUN/checkpoints/     latest.pt (everything to continue exactly), policy.pt (for eval)
+    RUN/checkpoints/     latest.pt (everything to continue exactly; a finished run deletes it
+                         when logging.keep_final_checkpoint is false), policy.pt (for eval)
 
 Every file is replaced atomically, so a run killed at any instant leaves a directory that
 `--resume` continues from its last checkpoint to the same numbers as an uninterrupted run.
@@ -151,6 +152,9 @@ def train(
         status="finished", finished=now(), wall_time_s=wall_before + time.perf_counter() - started
     )
     atomic_write_json(manifest_path, manifest)
+    if not spec.logging.keep_final_checkpoint:
+        # Only after the manifest says finished: until then a killed run resumes from it.
+        latest.unlink(missing_ok=True)
     return result
 
 

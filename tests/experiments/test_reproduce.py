@@ -48,6 +48,12 @@ def test_reproduce_writes_runs_report_and_figures(local_runs: Path):
     report = json.loads((report_dir / "report.json").read_text())
     assert "MADDPG + execution shield" in json.dumps(report)
     assert len(list((local_runs / "test" / "execution-shield").glob("*.json"))) == 2
+    # The budget drops each finished run's full checkpoint; what the report read is policy.pt.
+    for name in evals:
+        checkpoints = local_runs / "test" / name / "checkpoints"
+        assert not (checkpoints / "latest.pt").exists() and (checkpoints / "policy.pt").exists()
+        spec = (local_runs / "test" / name / "spec.yaml").read_text()
+        assert "keep_final_checkpoint: false" in spec
 
 
 def test_a_second_reproduce_trains_nothing(local_runs: Path):
