@@ -28,10 +28,11 @@ gradients), part of what batching saves.
     wall time of the paper-scale run: the spec's episodes x the measured mean episode length /
     the measured environment-steps per second. Episodes grow longer as a policy learns, so the
     projection uses the mean length of a real run when --lengths-from RUN_DIR names one (its
-    metrics.csv: env_steps / episodes), and the timed run's own otherwise (a lower bound).
+    metrics.csv: env_steps / episodes; several runs: their total steps over their total episodes),
+    and the timed run's own otherwise (a lower bound).
 
 Run: python benchmarks/train_throughput.py [--part a|b|both] [--algorithm maddpg|matd3|both]
-     [--threads N] [--spec SPEC] [--lengths-from RUN_DIR]
+     [--threads N] [--spec SPEC] [--lengths-from RUN_DIR [RUN_DIR ...]]
 """
 
 from __future__ import annotations
@@ -143,7 +144,7 @@ def training_loop(
     spec_path: str = "specs/flocking/ds-maddpg.yaml",
     episodes_scale: float = 0.01,
     threads: int = 1,
-    lengths_from: str | None = None,
+    lengths_from: list[str] | None = None,
 ) -> dict[str, float]:
     """(b): environment-steps per second of the training loop and the paper-scale projection."""
     import csv
@@ -160,10 +161,15 @@ def training_loop(
         seconds = time.perf_counter() - started
     steps = result["training"]["env_steps"]
     length = steps / result["training"]["episodes"]
-    if lengths_from is not None:
-        with open(f"{lengths_from}/metrics.csv", newline="") as file:
-            last = list(csv.DictReader(file))[-1]
-        length = int(last["env_steps"]) / int(last["episodes"])
+    if lengths_from:
+        # The mean episode length over the named runs: their steps over their episodes.
+        run_steps, run_episodes = 0, 0
+        for run in lengths_from:
+            with open(f"{run}/metrics.csv", newline="") as file:
+                last = list(csv.DictReader(file))[-1]
+            run_steps += int(last["env_steps"])
+            run_episodes += int(last["episodes"])
+        length = run_steps / run_episodes
     steps_per_second = steps / seconds
     paper_steps = full.total_episodes * length
     return {
@@ -186,7 +192,9 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--spec", default="specs/flocking/ds-maddpg.yaml")
     parser.add_argument("--episodes-scale", type=float, default=0.01)
-    parser.add_argument("--lengths-from", default=None, help="a finished run's directory")
+    parser.add_argument(
+        "--lengths-from", nargs="+", default=None, help="finished runs' directories (mean length)"
+    )
     args = parser.parse_args()
     if args.part in ("a", "both"):
         part_a(args)
