@@ -13,11 +13,11 @@ budgets:
     description: 1% of the paper's episodes (window N = 5); 2.6 min for all 24 runs with --jobs 2 on 2 cores; it exercises everything and learns almost nothing.
   quick:
     episodes_scale: 0.1
-    keep_final_checkpoints: false  # the report reads policy.pt; latest.pt is ~0.3 GB per run
+    keep_final_checkpoint: false  # the report reads policy.pt; latest.pt is ~0.3 GB per run
     description: 10% of the paper's episodes (10,000 per run, window N = 50); 38 min for all 24 runs with --jobs 2 on 2 cores.
   paper:
     episodes_scale: 1.0
-    keep_final_checkpoints: false  # ~0.5 GB per run otherwise
+    keep_final_checkpoint: false  # ~0.5 GB per run otherwise
     description: The paper's 100,000 episodes per run.
 rows:
   - label: MADDPG

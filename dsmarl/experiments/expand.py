@@ -75,6 +75,6 @@ def _apply_budget(spec: ExperimentSpec, plan) -> ExperimentSpec:
         data["env"]["num_envs"] = plan.num_envs
     if plan.warmup is not None:
         data["learner"]["warmup"] = plan.warmup
-    if plan.keep_final_checkpoints is not None:
-        data["logging"]["keep_final_checkpoint"] = plan.keep_final_checkpoints
+    if plan.keep_final_checkpoint is not None:
+        data["logging"]["keep_final_checkpoint"] = plan.keep_final_checkpoint
     return ExperimentSpec.model_validate(data)

@@ -35,7 +35,7 @@ class BudgetSpec(SpecModel):
     warmup: int | None = Field(
         None, ge=0, description="Learner warm-up transitions; null: the spec's."
     )
-    keep_final_checkpoints: bool | None = Field(
+    keep_final_checkpoint: bool | None = Field(
         None,
         description="Keep each finished run's checkpoints/latest.pt; null: the spec's (true).",
     )

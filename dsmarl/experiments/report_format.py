@@ -47,7 +47,7 @@ def _row_seeds(row: RowResult) -> str:
 
 
 # Budget fields that do not change a number of the report.
-_NOT_SETTINGS = ("description", "keep_final_checkpoints")
+_NOT_SETTINGS = ("description", "keep_final_checkpoint")
 
 
 def _budget_line(report: Report) -> str:

@@ -3,7 +3,7 @@ recipe_version: 1
 name: tiny
 seeds: [0, 1]
 budgets:
-  test: {episodes_scale: 1.0, evaluation_episodes: 20, keep_final_checkpoints: false}
+  test: {episodes_scale: 1.0, evaluation_episodes: 20, keep_final_checkpoint: false}
 rows:
   - label: MADDPG
     spec: tiny-maddpg.yaml
