@@ -210,6 +210,9 @@ def reproduce(
     threads: Annotated[
         int | None, typer.Option(help="Threads per run [default: cores / jobs].")
     ] = None,
+    rows: Annotated[
+        str | None, typer.Option(help="Train only these rows (comma-separated labels).")
+    ] = None,
 ) -> None:
     """Train what a paper artefact needs (skipping finished runs), then report and plot."""
     from dsmarl.experiments.reproduce import reproduce as run_recipe
@@ -221,6 +224,7 @@ def reproduce(
         result = run_recipe(
             target, budget=budget, seeds=seeds, jobs=jobs, executor=executor,
             address=address, out=out, threads=threads, console=errors,
+            rows=[r.strip() for r in rows.split(",")] if rows else None,
         )  # fmt: skip
     except (SpecError, FileNotFoundError, ValueError) as error:
         raise fail(str(error)) from None

@@ -8,6 +8,9 @@ an order of magnitude).  A failed run is recorded with its error and the others 
 from __future__ import annotations
 
 import multiprocessing
+import os
+import signal
+import sys
 import traceback
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -37,6 +40,23 @@ def _train_one(request: RunRequest, threads: int) -> Outcome:
         return Outcome(request.run_dir, False, detail)
 
 
+def _die_with_parent(driver_pid: int) -> None:
+    """Pool-worker initializer: the kernel kills this worker when the driver dies (Linux).
+
+    Without it a SIGKILLed `dsmarl reproduce` leaves its workers training, unseen and holding
+    their run directories' locks.  The runs they leave are resumable from their checkpoints.
+    """
+    if not sys.platform.startswith("linux"):
+        return
+    import ctypes
+
+    PR_SET_PDEATHSIG = 1
+    libc = ctypes.CDLL(None, use_errno=True)
+    libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+    if os.getppid() != driver_pid:  # the driver died before prctl took effect
+        os._exit(1)
+
+
 def pending(requests: list[RunRequest]) -> list[RunRequest]:
     """The requests whose run is not finished yet."""
     return [r for r in requests if run_status(r.run_dir) != "finished"]
@@ -51,7 +71,12 @@ def run_local(
     # spawn, not fork: a forked child inherits the parent's OpenMP and numba thread pools in
     # an undefined state.
     context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
+    with ProcessPoolExecutor(
+        max_workers=jobs,
+        mp_context=context,
+        initializer=_die_with_parent,
+        initargs=(os.getpid(),),
+    ) as pool:
         futures = {pool.submit(_train_one, r, threads): r for r in requests}
         while futures:
             done, _ = wait(futures, return_when=FIRST_COMPLETED)

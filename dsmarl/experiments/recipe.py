@@ -11,7 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Literal
 
-from pydantic import Field, model_validator
+from pydantic import Field, StrictInt, model_validator
 
 from dsmarl.spec.base import SpecModel
 from dsmarl.spec.errors import SpecError, SpecIssue, located
@@ -28,11 +28,13 @@ class BudgetSpec(SpecModel):
     episodes_scale: float = Field(
         gt=0, description="Multiplies every phase's length and the window N."
     )
-    evaluation_episodes: int | None = Field(
+    evaluation_episodes: StrictInt | None = Field(
         None, ge=1, description="Final-evaluation episodes; null: the spec's (1000)."
     )
-    num_envs: int | None = Field(None, ge=1, description="Parallel environments; null: the spec's.")
-    warmup: int | None = Field(
+    num_envs: StrictInt | None = Field(
+        None, ge=1, description="Parallel environments; null: the spec's."
+    )
+    warmup: StrictInt | None = Field(
         None, ge=0, description="Learner warm-up transitions; null: the spec's."
     )
     keep_final_checkpoint: bool | None = Field(

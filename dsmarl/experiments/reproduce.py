@@ -16,6 +16,7 @@ from rich.console import Console
 from rich.live import Live
 from rich.table import Table
 
+from dsmarl.common.lock import DirectoryLock, DirectoryLocked
 from dsmarl.experiments.executors import Outcome, default_threads, pending, run_local, run_ray
 from dsmarl.experiments.expand import RunRequest, budget_dir, expand, slug
 from dsmarl.experiments.recipe import RecipeSpec, load_recipe
@@ -61,14 +62,28 @@ def reproduce(
     address: str | None = None,
     out: Path = Path("runs"),
     threads: int | None = None,
+    rows: list[str] | None = None,
     console: Console | None = None,
 ) -> Reproduction:
+    """Train what the recipe(s) need at `budget`, then write the report and figures.
+
+    `rows`: train only these row labels (the report still shows every row, missing ones empty).
+    """
     console = console or Console(stderr=True)
     names = TARGETS if target == "all" else (target,)
     recipes = [(path, load_recipe(path)) for path in map(find_recipe, names)]
     plans = {path: expand(recipe, path, budget, out, seeds) for path, recipe in recipes}
     unique = {r.run_dir: r for requests in plans.values() for r in requests}
-    todo = pending(list(unique.values()))
+    if rows is not None:
+        known = {r.label for r in unique.values()}
+        unknown = [label for label in rows if label not in known]
+        if unknown:
+            raise ValueError(
+                f"--rows: no row {', '.join(map(repr, unknown))}; the rows are "
+                + ", ".join(map(repr, sorted(known)))
+            )
+    trainable = [r for r in unique.values() if rows is None or r.label in rows]
+    todo = pending(trainable)
     cores = free_cores()
     jobs = max(1, min(jobs or cores, len(todo) or 1))
     threads = threads or default_threads(jobs, cores)
@@ -84,11 +99,18 @@ def reproduce(
             console.print(f"[red]failed[/] {outcome.run_dir}: {outcome.error}", highlight=False)
 
     started = time.perf_counter()
-    with RunOverview(list(unique.values()), console):
-        if executor == "ray":
-            run_ray(todo, threads, address, on_done)
-        else:
-            run_local(todo, jobs, threads, on_done)
+    try:
+        lock = DirectoryLock(budget_dir(out, budget), "reproduction").acquire()
+    except DirectoryLocked as error:
+        raise ValueError(str(error)) from None
+    try:
+        with RunOverview(list(unique.values()), console):
+            if executor == "ray":
+                run_ray(todo, threads, address, on_done)
+            else:
+                run_local(todo, jobs, threads, on_done)
+    finally:
+        lock.release()
     console.print(f"training done in {time.perf_counter() - started:.0f} s")
     for path, recipe in recipes:
         report_dir, figures = write_outputs(recipe, path, plans[path], budget, out, console)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from pydantic import Field, model_validator
+from pydantic import Field, StrictInt, model_validator
 
 from dsmarl.spec.base import SpecModel
 
@@ -48,10 +48,10 @@ class RewardSpec(SpecModel):
 class EnvSpec(SpecModel):
     """The flocking navigation task: 2-D point masses, circular obstacles, seven rangefinders."""
 
-    num_envs: int = Field(
+    num_envs: StrictInt = Field(
         32, ge=1, description="Environments stepped in parallel (B) during training."
     )
-    n_agents: int = Field(3, ge=2, description="Agents in the flock.")
+    n_agents: StrictInt = Field(3, ge=2, description="Agents in the flock.")
     arena_half_size: float = Field(
         4.0, gt=0, description="The arena is the square [-h, h]^2; leaving it ends the episode."
     )
@@ -68,7 +68,7 @@ class EnvSpec(SpecModel):
     max_force: float = Field(
         1.0, gt=0, description="Actions (forces) are bounded to [-max_force, max_force]^2."
     )
-    n_obstacles: int = Field(4, ge=0, description="Circular obstacles per episode.")
+    n_obstacles: StrictInt = Field(4, ge=0, description="Circular obstacles per episode.")
     obstacle_radius_min: float = Field(0.2, gt=0, description="Smallest obstacle radius.")
     obstacle_radius_max: float = Field(0.4, gt=0, description="Largest obstacle radius.")
     obstacle_x_range: tuple[float, float] = Field(
@@ -77,7 +77,7 @@ class EnvSpec(SpecModel):
     obstacle_y_range: tuple[float, float] = Field(
         (-2.0, 2.0), description="Obstacle centres are drawn with y uniform in this range."
     )
-    n_rays: int = Field(
+    n_rays: StrictInt = Field(
         7, ge=1, description="Rangefinders per agent, at world-frame angles 2*pi*k/n_rays."
     )
     ray_range: float = Field(
@@ -94,7 +94,7 @@ class EnvSpec(SpecModel):
         1.5, ge=0, description="The target centre's y is drawn uniformly in [-spread, spread]."
     )
     target_radius: float = Field(0.5, gt=0, description="Radius of the target circle.")
-    max_steps: int = Field(
+    max_steps: StrictInt = Field(
         150, ge=1, description="Time limit; reaching it is a truncation, not a terminal."
     )
     reward: RewardSpec = Field(default_factory=RewardSpec, description="Reward weights.")

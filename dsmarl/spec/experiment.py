@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import Field, model_validator
+from pydantic import Field, StrictInt, model_validator
 
 from dsmarl.spec.base import SpecModel
 from dsmarl.spec.env import EnvSpec
@@ -36,7 +36,7 @@ class PhaseSpec(SpecModel):
     mode: Literal["terminate", "intervene", "none"] = Field(
         description="terminate (paper phase 1), intervene (phase 2) or none (no shield)."
     )
-    episodes: int = Field(
+    episodes: StrictInt = Field(
         ge=1, description="Training episodes in this phase (scaled by --episodes-scale)."
     )
     band: BandSpec | None = Field(
@@ -55,17 +55,26 @@ def _paper_schedule() -> list[PhaseSpec]:
 class EvaluationSpec(SpecModel):
     """Evaluation of the greedy policy (no exploration noise)."""
 
-    episodes: int = Field(1000, ge=1, description="Episodes of the final evaluation.")
-    every_windows: int = Field(
+    episodes: StrictInt = Field(1000, ge=1, description="Episodes of the final evaluation.")
+    every_windows: StrictInt = Field(
         20, ge=0, description="Periodic evaluation every this many windows; 0 disables it."
     )
-    periodic_episodes: int = Field(100, ge=1, description="Episodes of each periodic evaluation.")
+    periodic_episodes: StrictInt = Field(
+        100, ge=1, description="Episodes of each periodic evaluation."
+    )
+    periodic_unshielded: bool = Field(
+        True,
+        description=(
+            "A shielded method's periodic evaluation also plays the same episodes without its "
+            "shield (metrics.csv eval_unshielded_*), to show when a policy leans on its shield."
+        ),
+    )
 
 
 class LoggingSpec(SpecModel):
     """What a run writes besides metrics.csv and eval.json."""
 
-    checkpoint_every_windows: int = Field(
+    checkpoint_every_windows: StrictInt = Field(
         10, ge=1, description="Write a checkpoint every this many windows (and at the end)."
     )
     tensorboard: bool = Field(
@@ -90,8 +99,8 @@ class ExperimentSpec(SpecModel):
     name: str = Field(
         min_length=1, description="Name of the experiment (a run directory's default name)."
     )
-    seed: int = Field(0, ge=0, description="Seed of every random stream of the run.")
-    threads: int | None = Field(
+    seed: StrictInt = Field(0, ge=0, description="Seed of every random stream of the run.")
+    threads: StrictInt | None = Field(
         None, ge=1, description="Torch and numba threads; null: the free cores of the machine."
     )
     plugins: list[str] = Field(

@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Annotated, Literal
 
-from pydantic import Field, model_validator
+from pydantic import Field, PositiveInt, Strict, StrictInt, model_validator
 
 from dsmarl.spec.base import SpecModel
+from dsmarl.spec.errors import located
 
 
 class NoiseSpec(SpecModel):
@@ -14,7 +15,7 @@ class NoiseSpec(SpecModel):
 
     sigma_start: float = Field(0.3, ge=0, description="Noise standard deviation at episode 0.")
     sigma_end: float = Field(0.05, ge=0, description="Noise standard deviation after the decay.")
-    decay_episodes: int = Field(
+    decay_episodes: StrictInt = Field(
         20_000,
         ge=1,
         description="Training episodes over which sigma decays linearly (scaled by --episodes-scale).",
@@ -31,26 +32,28 @@ class LearnerSpec(SpecModel):
     critic_lr: float = Field(1e-3, gt=0, description="Adam learning rate of the critics.")
     gamma: float = Field(0.95, gt=0, le=1, description="Discount factor.")
     tau: float = Field(0.01, gt=0, le=1, description="Polyak rate of the target networks.")
-    batch_size: int = Field(1024, ge=1, description="Transitions per gradient step.")
-    buffer_size: int = Field(1_000_000, ge=1, description="Replay buffer capacity in transitions.")
-    hidden_sizes: tuple[int, ...] = Field(
+    batch_size: StrictInt = Field(1024, ge=1, description="Transitions per gradient step.")
+    buffer_size: StrictInt = Field(
+        1_000_000, ge=1, description="Replay buffer capacity in transitions."
+    )
+    hidden_sizes: tuple[Annotated[PositiveInt, Strict()], ...] = Field(
         (64, 64), min_length=1, description="Hidden layer widths of actors and critics."
     )
     grad_clip: float | None = Field(
         0.5, gt=0, description="Gradient-norm clip per network; null disables."
     )
-    update_every: int = Field(
+    update_every: StrictInt = Field(
         100, ge=1, description="Environment steps (transitions) between update rounds."
     )
-    gradient_steps: int = Field(1, ge=1, description="Gradient steps per update round.")
-    warmup: int = Field(
+    gradient_steps: StrictInt = Field(1, ge=1, description="Gradient steps per update round.")
+    warmup: StrictInt = Field(
         10_000, ge=0, description="Transitions in the buffer before the first update round."
     )
     noise: NoiseSpec = Field(default_factory=NoiseSpec, description="Exploration noise schedule.")
     twin_critics: bool | None = Field(
         None, description="Two critics and the minimum of their targets; null: true for matd3."
     )
-    policy_delay: int | None = Field(
+    policy_delay: StrictInt | None = Field(
         None, ge=1, description="Critic steps per actor step; null: 2 for matd3, 1 for maddpg."
     )
     target_noise: float | None = Field(
@@ -80,4 +83,26 @@ class LearnerSpec(SpecModel):
         for name, value in defaults.items():
             if getattr(self, name) is None:
                 object.__setattr__(self, name, value)
+        return self
+
+    @model_validator(mode="after")
+    def _buffer_holds_a_batch(self) -> LearnerSpec:
+        needed = max(self.warmup, self.batch_size)
+        if self.buffer_size < needed:
+            raise located(
+                ("buffer_size",),
+                f"buffer_size ({self.buffer_size}) must be >= max(warmup, batch_size) = {needed}, "
+                "or no update round would ever run",
+            )
+        return self
+
+    @model_validator(mode="after")
+    def _device_exists(self) -> LearnerSpec:
+        if self.device == "cuda":
+            import torch  # only when asked for: the spec layer does not need torch otherwise
+
+            if not torch.cuda.is_available():
+                raise located(
+                    ("device",), "device 'cuda' is not available on this machine; use 'cpu'"
+                )
         return self

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import Field, field_validator, model_validator
+from pydantic import Field, StrictInt, field_validator, model_validator
 
 from dsmarl.spec.base import SpecModel
 from dsmarl.spec.errors import located
@@ -20,13 +20,27 @@ class ThresholdSpec(SpecModel):
         description="Initial threshold th_m; an action with I_m <= th_m is unsafe."
     )
     delta: float = Field(0.05, gt=0, description="Step of the update rule (paper: 0.05).")
-    minimum: float | None = Field(None, description="Optional lower clamp of th_m (paper: none).")
+    minimum: float | None = Field(
+        0.0,
+        description=(
+            "Lower clamp of th_m. 0 by default: the built-in metrics are clearances, and a "
+            "threshold below 0 would judge nothing unsafe. null: no clamp (the paper states none)."
+        ),
+    )
     maximum: float | None = Field(None, description="Optional upper clamp of th_m (paper: none).")
 
     @model_validator(mode="after")
     def _check_clamp(self) -> ThresholdSpec:
         if self.minimum is not None and self.maximum is not None and self.minimum > self.maximum:
             raise ValueError(f"minimum ({self.minimum}) must be <= maximum ({self.maximum})")
+        if self.minimum is not None and self.initial < self.minimum:
+            raise located(
+                ("initial",), f"initial ({self.initial}) must be >= minimum ({self.minimum})"
+            )
+        if self.maximum is not None and self.initial > self.maximum:
+            raise located(
+                ("initial",), f"initial ({self.initial}) must be <= maximum ({self.maximum})"
+            )
         return self
 
 
@@ -123,7 +137,7 @@ class ShieldSpec(SpecModel):
         description="Unsafety categories (paper: col with th 0.8, cross with th 0.5).",
     )
     backup: BackupSpec = Field(default_factory=BackupSpec, description="Backup policy.")
-    window: int = Field(
+    window: StrictInt = Field(
         500,
         ge=1,
         description="N: finished episodes between threshold updates (scaled by --episodes-scale).",

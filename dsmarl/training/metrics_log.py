@@ -17,6 +17,7 @@ BASE_COLUMNS = [
     "mean_return", "mean_length", "unsafe_episodes",
     "critic_loss", "actor_loss", "cost_loss",
     "eval_success_rate", "eval_unsafety_rate",
+    "eval_unshielded_success_rate", "eval_unshielded_unsafety_rate",
     "env_steps", "update_rounds",
 ]  # fmt: skip
 WALL_TIME = "wall_time_s"  # the only column that differs between identical runs

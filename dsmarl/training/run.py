@@ -15,16 +15,20 @@ from __future__ import annotations
 
 import io
 import time
+import warnings
 from pathlib import Path
 from typing import Any
 
 import numba
 import torch
 
+from dsmarl import __version__
+from dsmarl.common.lock import LOCK_NAME, DirectoryLock, DirectoryLocked
 from dsmarl.learners import NonFiniteError
 from dsmarl.spec import ExperimentSpec, SpecError, dump_spec, load_spec, load_spec_text
+from dsmarl.training.checkpoints import CheckpointError, Checkpoints
 from dsmarl.training.files import atomic_write_bytes, atomic_write_json, read_json
-from dsmarl.training.manifest import free_cores, new_manifest, now
+from dsmarl.training.manifest import free_cores, git_commit, new_manifest, now
 from dsmarl.training.metrics_log import MetricsLog, columns_for
 from dsmarl.training.progress import Reporter
 from dsmarl.training.scaling import scale_episodes
@@ -50,10 +54,31 @@ def prepare_spec(
 
 
 def set_threads(threads: int | None, spec: ExperimentSpec) -> int:
+    """Set torch's and numba's thread counts; return the count used."""
     count = threads or spec.threads or free_cores()
+    if count < 1:
+        raise RunInputError(f"--threads must be >= 1, got {count}")
+    if count > free_cores():
+        warnings.warn(
+            f"{count} threads on {free_cores()} free cores: oversubscribed threads slow training",
+            stacklevel=2,
+        )
     torch.set_num_threads(count)
     numba.set_num_threads(min(count, numba.config.NUMBA_NUM_THREADS))
     return count
+
+
+def _resume_threads(threads: int | None, manifest: dict[str, Any]) -> int | None:
+    """The thread count of a resumed run: the one it used; another count is refused."""
+    used = manifest.get("threads", {}).get("torch")
+    if used is None:
+        return threads
+    if threads is not None and threads != used:
+        raise RunInputError(
+            f"this run used {used} thread(s), and another thread count changes the numbers; "
+            f"resume it with --threads {used} (or leave --threads out)"
+        )
+    return int(used)
 
 
 def read_run_spec(run_dir: Path) -> ExperimentSpec:
@@ -69,9 +94,11 @@ def run_status(run_dir: Path) -> str | None:
 
 
 def _check_run_directory(run_dir: Path, spec_text: str, resume: bool) -> bool:
-    """Return True when an existing run is to be resumed."""
+    """Return True when an existing run is to be resumed; raise RunInputError if it cannot be."""
+    if run_dir.exists() and not run_dir.is_dir():
+        raise RunInputError(f"--out {run_dir} is a file, not a directory; choose another --out")
     existing = run_dir / "spec.yaml"
-    if not run_dir.exists() or not any(run_dir.iterdir()):
+    if not run_dir.exists() or not any(p.name != LOCK_NAME for p in run_dir.iterdir()):
         return False
     if not existing.exists():
         raise RunInputError(
@@ -96,15 +123,50 @@ def train(
     threads: int | None = None,
     reporter: Reporter | None = None,
 ) -> dict[str, Any]:
-    """Train `spec` into `run_dir`; return eval.json's content. Raises RunInputError, RunFailed."""
+    """Train `spec` into `run_dir`; return eval.json's content. Raises RunInputError, RunFailed.
+
+    Everything that can be checked is checked before the run directory is created, so a start
+    that fails on bad input leaves nothing behind that would block a corrected retry.
+    """
     run_dir = Path(run_dir)
     reporter = reporter or Reporter()
     spec_text = dump_spec(spec)
+    if threads is not None and threads < 1:
+        raise RunInputError(f"--threads must be >= 1, got {threads}")
     resuming = _check_run_directory(run_dir, spec_text, resume)
-    if resuming and run_status(run_dir) == "finished":
-        return read_json(run_dir / "eval.json")
+    manifest_path = run_dir / "manifest.json"
+    if resuming and manifest_path.exists():
+        threads = _resume_threads(threads, read_json(manifest_path))
+    _warn_unresolvable_band(spec)
+    try:
+        lock = DirectoryLock(run_dir, "run directory").acquire()
+    except DirectoryLocked as error:
+        raise RunInputError(str(error)) from None
+    except OSError as error:
+        raise RunInputError(
+            f"cannot create the run directory {run_dir}: {error.strerror}"
+        ) from None
+    try:
+        # Again under the lock: the first check may have raced with another writer.
+        resuming = _check_run_directory(run_dir, spec_text, resume)
+        if resuming and run_status(run_dir) == "finished":
+            return read_json(run_dir / "eval.json")
+        return _train_locked(spec, spec_text, run_dir, resuming, threads, reporter)
+    finally:
+        lock.release()
+
+
+def _train_locked(spec, spec_text, run_dir, resuming, threads, reporter) -> dict[str, Any]:
     thread_count = set_threads(threads, spec)
-    run_dir.mkdir(parents=True, exist_ok=True)
+    trainer = Trainer(spec)
+    checkpoints = Checkpoints(run_dir / "checkpoints")
+    if resuming:
+        try:
+            state = checkpoints.load_latest()
+        except CheckpointError as error:
+            raise RunFailed(str(error)) from None
+        if state is not None:
+            trainer.load_state_dict(state)
     (run_dir / "checkpoints").mkdir(exist_ok=True)
     if not resuming:
         atomic_write_bytes(run_dir / "spec.yaml", spec_text.encode())
@@ -114,18 +176,21 @@ def train(
         if resuming and manifest_path.exists()
         else new_manifest(spec_text, spec.seed, thread_count, spec.learner.device)
     )
-    trainer = Trainer(spec)
-    latest = run_dir / "checkpoints" / "latest.pt"
-    if resuming and latest.exists():
-        trainer.load_state_dict(torch.load(latest, weights_only=False))
     metrics = MetricsLog(
         run_dir / "metrics.csv", columns_for([c.name for c in spec.shield.categories])
     )
     metrics.start(keep_rows=trainer.counters.windows)
-    manifest.update(
-        status="running", error=None, threads={"torch": thread_count, "numba": thread_count}
+    threads_used = {"torch": thread_count, "numba": numba.get_num_threads()}
+    manifest.update(status="running", error=None, threads=threads_used)
+    manifest["attempts"].append(
+        {
+            "started": now(),
+            "from_episode": trainer.counters.episodes,
+            "threads": threads_used,
+            "git_commit": git_commit(),
+            "dsmarl": __version__,
+        }
     )
-    manifest["attempts"].append({"started": now(), "from_episode": trainer.counters.episodes})
     atomic_write_json(manifest_path, manifest)
 
     started = time.perf_counter()
@@ -133,13 +198,13 @@ def train(
     writer = _tensorboard(spec, run_dir)
     reporter.start(spec.name, trainer.total_episodes, trainer.counters.episodes)
     try:
-        _loop(trainer, metrics, latest, reporter, writer, wall_before, started)
-        _save(latest, trainer)
+        _loop(trainer, metrics, checkpoints, reporter, writer, wall_before, started)
+        checkpoints.save(trainer.state_dict())
         result = _finish(trainer, run_dir)
     except NonFiniteError as error:
         _fail(manifest, manifest_path, wall_before, started, f"non-finite values: {error}")
         raise RunFailed(
-            f"{spec.name}: {error}; the last good checkpoint is kept in {latest}"
+            f"{spec.name}: {error}; the last good checkpoint is kept in {checkpoints.latest}"
         ) from None
     except BaseException as error:
         _fail(manifest, manifest_path, wall_before, started, f"{type(error).__name__}: {error}")
@@ -154,11 +219,24 @@ def train(
     atomic_write_json(manifest_path, manifest)
     if not spec.logging.keep_final_checkpoint:
         # Only after the manifest says finished: until then a killed run resumes from it.
-        latest.unlink(missing_ok=True)
+        checkpoints.remove()
     return result
 
 
-def _loop(trainer, metrics, latest, reporter, writer, wall_before, started) -> None:
+def _warn_unresolvable_band(spec: ExperimentSpec) -> None:
+    """Warn when N episodes cannot show a rate at or below a band's lower edge but 0."""
+    window = spec.shield.window
+    for index, phase in enumerate(spec.schedule):
+        if spec.shield.kind == "dynamic" and phase.band and 0 < window * phase.band.lower < 1:
+            warnings.warn(
+                f"window N = {window} cannot resolve phase {index + 1}'s band lower edge "
+                f"{phase.band.lower} (N x lower < 1): only a window without unsafety loosens "
+                "the thresholds, and they mostly tighten",
+                stacklevel=3,
+            )
+
+
+def _loop(trainer, metrics, checkpoints, reporter, writer, wall_before, started) -> None:
     spec = trainer.spec
     every_eval = spec.evaluation.every_windows
     every_checkpoint = spec.logging.checkpoint_every_windows
@@ -173,9 +251,7 @@ def _loop(trainer, metrics, latest, reporter, writer, wall_before, started) -> N
         checkpoint = False
         for row in rows:
             if every_eval and row["window"] % every_eval == 0:
-                periodic = trainer.evaluate(spec.evaluation.periodic_episodes)
-                row["eval_success_rate"] = periodic["success_rate"]
-                row["eval_unsafety_rate"] = periodic["unsafety_rate"]
+                row.update(trainer.periodic_evaluation(spec.evaluation.periodic_episodes))
             row["wall_time_s"] = wall_before + time.perf_counter() - started
             checkpoint |= row["window"] % every_checkpoint == 0
             reporter.window(row)
@@ -185,13 +261,7 @@ def _loop(trainer, metrics, latest, reporter, writer, wall_before, started) -> N
                         writer.add_scalar(key, value, row["episodes"])
         metrics.append(rows)
         if checkpoint:
-            _save(latest, trainer)
-
-
-def _save(path: Path, trainer: Trainer) -> None:
-    payload = io.BytesIO()
-    torch.save(trainer.state_dict(), payload)
-    atomic_write_bytes(path, payload)
+            checkpoints.save(trainer.state_dict())
 
 
 def _finish(trainer: Trainer, run_dir: Path) -> dict[str, Any]:

@@ -2,11 +2,19 @@
 
 from __future__ import annotations
 
+import math
+
 from dsmarl.spec import ExperimentSpec
 
 
-def _scaled(count: int, factor: float) -> int:
-    return max(1, round(count * factor))
+def _scaled(count: int, factor: float, what: str) -> int:
+    scaled = round(count * factor)
+    if scaled < 1:
+        raise ValueError(
+            f"--episodes-scale {factor} leaves {what} ({count} at scale 1) with no episode; "
+            f"the smallest scale it allows is {0.5 / count:.3g}"
+        )
+    return scaled
 
 
 def scale_episodes(spec: ExperimentSpec, factor: float) -> ExperimentSpec:
@@ -15,17 +23,21 @@ def scale_episodes(spec: ExperimentSpec, factor: float) -> ExperimentSpec:
     Warm-up and update cadence are counted in transitions and stay as they are; evaluation
     episodes stay too, so final rates keep their precision at any scale.
     """
-    if factor <= 0:
-        raise ValueError(f"episodes scale must be > 0, got {factor}")
+    if not (math.isfinite(factor) and factor > 0):
+        raise ValueError(f"--episodes-scale must be a finite number > 0, got {factor}")
     if factor == 1:
         return spec
     schedule = [
-        phase.model_copy(update={"episodes": _scaled(phase.episodes, factor)})
-        for phase in spec.schedule
+        phase.model_copy(update={"episodes": _scaled(phase.episodes, factor, f"phase {i + 1}")})
+        for i, phase in enumerate(spec.schedule)
     ]
-    shield = spec.shield.model_copy(update={"window": _scaled(spec.shield.window, factor)})
+    shield = spec.shield.model_copy(
+        update={"window": _scaled(spec.shield.window, factor, "the window N")}
+    )
     noise = spec.learner.noise.model_copy(
-        update={"decay_episodes": _scaled(spec.learner.noise.decay_episodes, factor)}
+        update={
+            "decay_episodes": _scaled(spec.learner.noise.decay_episodes, factor, "the noise decay")
+        }
     )
     learner = spec.learner.model_copy(update={"noise": noise})
     scaled = spec.model_copy(update={"schedule": schedule, "shield": shield, "learner": learner})

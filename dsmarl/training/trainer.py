@@ -245,6 +245,27 @@ class Trainer:
             seed=evaluation_seed(self.spec.seed, self.counters.evaluations),
         )  # fmt: skip
 
+    def periodic_evaluation(self, episodes: int) -> dict[str, float]:
+        """metrics.csv's eval_* columns: shielded and, for a shielded method, unshielded.
+
+        Both play the same episodes (one seed), so the gap between them is the policy's reliance
+        on its shield; the unshielded pass does not advance the evaluation counter, which keeps
+        the shielded numbers what they were before this column existed.
+        """
+        shielded = self.evaluate(episodes)
+        row = {
+            "eval_success_rate": shielded["success_rate"],
+            "eval_unsafety_rate": shielded["unsafety_rate"],
+        }
+        if self.spec.evaluation.periodic_unshielded and self.spec.shield.kind != "none":
+            unshielded = evaluate(
+                self.learner, self.spec.env, ActionFilter("none", None), self.thresholds,
+                episodes, seed=evaluation_seed(self.spec.seed, self.counters.evaluations),
+            )  # fmt: skip
+            row["eval_unshielded_success_rate"] = unshielded["success_rate"]
+            row["eval_unshielded_unsafety_rate"] = unshielded["unsafety_rate"]
+        return row
+
     def final_evaluation(self) -> dict[str, Any]:
         episodes = self.spec.evaluation.episodes
         seed = evaluation_seed(self.spec.seed, 0)  # the same episodes for every method

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 import torch
 from learner_batches import make_batch, one_thread  # noqa: F401  (autouse fixture)
+from pydantic import ValidationError
 
 from dsmarl.learners import MATD3, DeviceError, NonFiniteError
 from dsmarl.spec.learner import LearnerSpec
@@ -181,9 +182,15 @@ def test_non_finite_parameter_raises():
 
 
 @pytest.mark.skipif(torch.cuda.is_available(), reason="checks the error on a machine without CUDA")
+@pytest.mark.skipif(torch.cuda.is_available(), reason="this machine has CUDA")
 def test_cuda_without_a_device_is_a_clear_error():
+    # The spec refuses it, naming the field, before anything is built.
+    with pytest.raises(ValidationError, match="device 'cuda' is not available"):
+        LearnerSpec(device="cuda")
+    # A learner handed such a spec anyway (model_construct skips validation) still refuses.
     with pytest.raises(DeviceError, match="cuda"):
-        _learner(device="cuda")
+        MATD3(LearnerSpec.model_construct(**{**LearnerSpec().model_dump(), "device": "cuda",
+              "hidden_sizes": (16, 16)}), n_agents=3, obs_dim=5, seed=0)  # fmt: skip
 
 
 def test_sailr_cost_critic_targets_and_learning():

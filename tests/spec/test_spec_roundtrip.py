@@ -48,9 +48,9 @@ def experiment_specs(draw) -> ExperimentSpec:
             "metric": draw(st.sampled_from(["obstacle_clearance", "agent_clearance"])),
             "event": draw(st.sampled_from(["col", "cross"])),
             "threshold": {
-                "initial": draw(finite),
+                "initial": draw(st.floats(0, 5)),  # within every [minimum, maximum] drawn
                 "delta": draw(positive),
-                "minimum": draw(st.none() | st.just(-1.0)),
+                "minimum": draw(st.none() | st.just(-1.0) | st.just(0.0)),
                 "maximum": draw(st.none() | st.just(5.0)),
             },
         }
