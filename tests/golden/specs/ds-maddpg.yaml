@@ -1,0 +1,17 @@
+# Golden DS-MADDPG: both phases at a tiny budget (tests/golden/README.md).
+spec_version: 1
+name: golden-ds-maddpg
+env: {num_envs: 8, max_steps: 60}
+learner:
+  batch_size: 64
+  buffer_size: 4000
+  warmup: 256
+  update_every: 50
+  hidden_sizes: [16, 16]
+  noise: {decay_episodes: 60}
+evaluation: {episodes: 20, every_windows: 3, periodic_episodes: 10}
+logging: {checkpoint_every_windows: 2}
+shield: {window: 10}
+schedule:
+  - {mode: terminate, episodes: 40, band: {lower: 0.03, upper: 0.06}}
+  - {mode: intervene, episodes: 40, band: {lower: 0.015, upper: 0.03}}
