@@ -1,12 +1,22 @@
-"""The dsmarl command line. Thin: parse arguments, call the library, render with rich."""
+"""The dsmarl command line. Thin: each command converts its arguments and calls one library function.
+
+Errors a person can fix (a bad spec or option, a busy or unwritable directory, a corrupt
+checkpoint, an unreachable Ray cluster) print one `error:` line; exit code 2 for bad input and 1
+for a run that failed. `--debug` (or DSMARL_DEBUG=1) shows the traceback instead.
+"""
 
 from __future__ import annotations
 
+import functools
+import os
+import warnings
+from collections.abc import Callable
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any, TypeVar
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 
 from dsmarl import __version__
 
@@ -23,7 +33,66 @@ app.add_typer(spec_app, name="spec")
 console = Console()
 errors = Console(stderr=True)
 
-BAD_INPUT = 2
+BAD_INPUT, RUN_FAILED = 2, 1
+FLAG = {"metavar": ""}  # flags take no value; show none
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+def _debug() -> bool:
+    return os.environ.get("DSMARL_DEBUG", "") not in ("", "0")
+
+
+def fail(message: str, code: int = BAD_INPUT) -> typer.Exit:
+    """Print an error without a traceback; `raise fail(...)` exits with `code`."""
+    errors.print(f"[bold red]error:[/] {escape(message)}", highlight=False, soft_wrap=True)
+    return typer.Exit(code)
+
+
+def _exit_code(error: BaseException) -> int | None:
+    """The exit code of an expected error, or None for a bug (which keeps its traceback)."""
+    from dsmarl.spec import SpecError
+    from dsmarl.training import RunFailed, RunInputError
+    from dsmarl.training.checkpoints import CheckpointError
+
+    if isinstance(error, RunFailed | CheckpointError):
+        return RUN_FAILED
+    if isinstance(error, SpecError | RunInputError | ValueError | OSError | ConnectionError):
+        return BAD_INPUT
+    if type(error).__module__.startswith("ray"):  # e.g. no cluster at --address
+        return BAD_INPUT
+    return None
+
+
+def _message(error: BaseException) -> str:
+    if isinstance(error, OSError) and error.filename is not None:
+        return f"{error.filename}: {error.strerror or error}"
+    return str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
+
+
+def guarded(command: F) -> F:
+    """Map a command's expected errors to one `error:` line and an exit code."""
+
+    @functools.wraps(command)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        try:
+            return command(*args, **kwargs)
+        except typer.Exit:
+            raise
+        except Exception as error:
+            code = _exit_code(error)
+            if code is None or _debug():
+                raise
+            from dsmarl.spec import SpecError
+
+            # A spec error lists every issue, one per line; the others are one line.
+            text = str(error) if isinstance(error, SpecError) else _message(error)
+            raise fail(text, code) from None
+
+    return wrapper  # type: ignore[return-value]
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    errors.print(f"[yellow]warning:[/] {escape(str(message))}", highlight=False, soft_wrap=True)
 
 
 def _version(value: bool) -> None:
@@ -35,47 +104,52 @@ def _version(value: bool) -> None:
 @app.callback()
 def main(
     version: Annotated[
-        bool, typer.Option("--version", callback=_version, is_eager=True, help="Print the version.")
+        bool,
+        typer.Option(
+            "--version", callback=_version, is_eager=True, help="Print the version.", **FLAG
+        ),
+    ] = False,
+    debug: Annotated[
+        bool, typer.Option("--debug", help="Show tracebacks (also DSMARL_DEBUG=1).", **FLAG)
     ] = False,
 ) -> None:
     """Safe multi-agent RL via dynamic shielding (DS-MARL)."""
-
-
-def fail(message: str, code: int = BAD_INPUT) -> typer.Exit:
-    """Print an error without a traceback; `raise fail(...)` exits with `code`."""
-    errors.print(f"[bold red]error:[/] {message}", highlight=False, soft_wrap=True)
-    return typer.Exit(code)
+    if debug:
+        os.environ["DSMARL_DEBUG"] = "1"
+    else:
+        warnings.showwarning = _show_warning
 
 
 @spec_app.command("validate")
+@guarded
 def spec_validate(
     specs: Annotated[list[Path], typer.Argument(help="Spec files to check.")],
 ) -> None:
-    """Check spec files; exit 0 if all are valid, 2 otherwise."""
-    from dsmarl.spec import SpecError, load_spec
+    """Check spec files as `train` would (plugins and registries too); exit 2 if any is invalid."""
+    from dsmarl.spec import SpecError
+    from dsmarl.training import check_spec
 
     bad = 0
     for path in specs:
         try:
-            load_spec(path)
-            console.print(f"[green]ok[/] {path}", highlight=False)
-        except SpecError as error:
-            errors.print(f"[bold red]error:[/] {error}", highlight=False, soft_wrap=True)
+            check_spec(path)
+            console.print(f"[green]ok[/] {escape(str(path))}", highlight=False)
+        except (SpecError, OSError) as error:
+            errors.print(
+                f"[bold red]error:[/] {escape(str(error))}", highlight=False, soft_wrap=True
+            )
             bad += 1
     if bad:
         raise typer.Exit(BAD_INPUT)
 
 
 @spec_app.command("show")
+@guarded
 def spec_show(spec: Annotated[Path, typer.Argument(help="Spec file.")]) -> None:
     """Print the fully resolved spec as YAML, every default filled in."""
-    from dsmarl.spec import SpecError, dump_spec, load_spec
+    from dsmarl.spec import dump_spec, load_spec
 
-    try:
-        text = dump_spec(load_spec(spec))
-    except SpecError as error:
-        raise fail(str(error)) from None
-    typer.echo(text, nl=False)
+    typer.echo(dump_spec(load_spec(spec)), nl=False)
 
 
 @spec_app.command("schema")
@@ -87,46 +161,49 @@ def spec_schema() -> None:
 
 
 @app.command()
+@guarded
 def train(
     spec: Annotated[Path, typer.Argument(help="Experiment spec (YAML).")],
-    seed: Annotated[int | None, typer.Option(help="Override the spec's seed.")] = None,
+    seed: Annotated[int | None, typer.Option(min=0, help="Override the spec's seed.")] = None,
     out: Annotated[
-        Path | None, typer.Option(help="Run directory [default: runs/NAME-sSEED].")
+        Path | None, typer.Option(help="Run directory \\[default: runs/NAME-sSEED].")
     ] = None,
     episodes_scale: Annotated[
         float, typer.Option(help="Multiply phase lengths and window N.")
     ] = 1.0,
-    resume: Annotated[bool, typer.Option("--resume", help="Continue the run in --out.")] = False,
+    resume: Annotated[
+        bool, typer.Option("--resume", help="Continue the run in --out.", **FLAG)
+    ] = False,
     threads: Annotated[
-        int | None, typer.Option(help="Torch and numba threads [default: free cores].")
+        int | None,
+        typer.Option(
+            min=1, help="Torch and numba threads \\[default: free cores; on --resume, the run's]."
+        ),
     ] = None,
     quiet: Annotated[
-        bool, typer.Option("--quiet", help="A log line per window, no live bar.")
+        bool, typer.Option("--quiet", help="A log line per window, no live bar.", **FLAG)
     ] = False,
 ) -> None:
     """Train one spec into a run directory (DS-MARL, SAILR or plain MADDPG / MATD3)."""
-    from dsmarl.spec import SpecError
-    from dsmarl.training import LogReporter, RichReporter, RunFailed, RunInputError, prepare_spec
+    from dsmarl.training import LogReporter, RichReporter, prepare_spec
     from dsmarl.training import train as train_run
 
-    try:
-        resolved = prepare_spec(spec, seed=seed, episodes_scale=episodes_scale)
-        run_dir = out or Path("runs") / f"{resolved.name}-s{resolved.seed}"
-        reporter = LogReporter() if quiet else RichReporter(errors)
-        result = train_run(resolved, run_dir, resume=resume, threads=threads, reporter=reporter)
-    except (SpecError, RunInputError, ValueError) as error:
-        raise fail(str(error)) from None
-    except RunFailed as error:
-        raise fail(str(error), code=1) from None
+    resolved = prepare_spec(spec, seed=seed, episodes_scale=episodes_scale)
+    run_dir = out or Path("runs") / f"{resolved.name}-s{resolved.seed}"
+    reporter = LogReporter() if quiet else RichReporter(errors)
+    result = train_run(resolved, run_dir, resume=resume, threads=threads, reporter=reporter)
     _print_eval(result, title=f"{resolved.name} (seed {resolved.seed}) -> {run_dir}")
 
 
 @app.command("eval")
+@guarded
 def eval_command(
     run_dir: Annotated[Path, typer.Argument(help="A finished run directory.")],
-    episodes: Annotated[int | None, typer.Option(help="Episodes [default: the spec's].")] = None,
+    episodes: Annotated[
+        int | None, typer.Option(min=1, help="Episodes \\[default: the spec's].")
+    ] = None,
     no_shield: Annotated[
-        bool, typer.Option("--no-shield", help="No execution-time shield.")
+        bool, typer.Option("--no-shield", help="No execution-time shield.", **FLAG)
     ] = False,
     shield_from: Annotated[
         Path | None, typer.Option(help="Use this DS run's final shield.")
@@ -135,49 +212,44 @@ def eval_command(
         str | None, typer.Option(help="A dynamic shield at e.g. col=0.15,cross=0.25.")
     ] = None,
     json_out: Annotated[
-        bool, typer.Option("--json", help="Print JSON instead of a table.")
+        bool, typer.Option("--json", help="Print JSON instead of a table.", **FLAG)
     ] = False,
 ) -> None:
     """Evaluate a trained policy under its own shield, none, another run's, or given thresholds."""
     import json
 
-    from dsmarl.training import RunInputError, evaluate_run, parse_thresholds
+    from dsmarl.training import evaluate_run, parse_thresholds
 
-    try:
-        parsed = parse_thresholds(thresholds) if thresholds else None
-        result = evaluate_run(
-            run_dir,
-            episodes=episodes,
-            no_shield=no_shield,
-            shield_from=shield_from,
-            thresholds=parsed,
-        )
-    except RunInputError as error:
-        raise fail(str(error)) from None
+    parsed = parse_thresholds(thresholds) if thresholds is not None else None
+    result = evaluate_run(
+        run_dir, episodes=episodes, no_shield=no_shield, shield_from=shield_from, thresholds=parsed
+    )
     if json_out:
         typer.echo(json.dumps(result, indent=2))
     else:
-        _print_rates({"evaluation": result}, title=f"{run_dir}: shield {result['shield']}")
+        _print_rates(
+            {"evaluation": result}, title=f"{run_dir}: shield {_shield_words(result['shield'])}"
+        )
+
+
+def _shield_words(shield: Any) -> str:
+    if not isinstance(shield, dict):
+        return str(shield)
+    thresholds = ", ".join(f"{k} {v:.3g}" for k, v in shield.get("thresholds", {}).items())
+    source = shield.get("own") or (f"from {shield['from']}" if "from" in shield else "dynamic")
+    return f"{source}" + (f" at {thresholds}" if thresholds else "")
 
 
 def _print_rates(columns: dict[str, dict], title: str) -> None:
     from rich.table import Table
 
-    table = Table(title=title, title_justify="left")
+    from dsmarl.training.rates import RATE_KEYS
+
+    table = Table(title=escape(title), title_justify="left")
     table.add_column("rate")
     for name in columns:
         table.add_column(name, justify="right")
-    for key in (
-        "success_rate",
-        "unsafety_rate",
-        "unsafety_rate_col",
-        "unsafety_rate_cross",
-        "out_of_arena_rate",
-        "timeout_rate",
-        "intervention_rate",
-        "mean_return",
-        "mean_length",
-    ):
+    for key in (*RATE_KEYS, "mean_return", "mean_length"):
         table.add_row(key, *(f"{c[key]:.3f}" for c in columns.values()))
     console.print(table)
 
@@ -193,61 +265,61 @@ def _print_eval(result: dict, title: str) -> None:
 
 
 @app.command()
+@guarded
 def reproduce(
     target: Annotated[str, typer.Argument(help="table1, fig3, fig4, fig5, all, or a recipe file.")],
     budget: Annotated[
         str, typer.Option(help="smoke, quick or paper (a budget of the recipe).")
     ] = "paper",
     seeds: Annotated[
-        int | None, typer.Option(help="Seeds per row [default: the recipe's, 3].")
+        int | None, typer.Option(min=1, help="Seeds per row \\[default: the recipe's, 3].")
     ] = None,
-    jobs: Annotated[int | None, typer.Option(help="Runs at a time [default: free cores].")] = None,
+    jobs: Annotated[
+        int | None, typer.Option(min=1, help="Runs at a time \\[default: free cores].")
+    ] = None,
     executor: Annotated[str, typer.Option(help="local (process pool) or ray.")] = "local",
     address: Annotated[
-        str | None, typer.Option(help="Ray cluster address [default: a local Ray].")
+        str | None,
+        typer.Option(help="Ray cluster address (with --executor ray) \\[default: a local Ray]."),
     ] = None,
     out: Annotated[Path, typer.Option(help="Root of the run directories.")] = Path("runs"),
     threads: Annotated[
-        int | None, typer.Option(help="Threads per run [default: cores / jobs].")
+        int | None, typer.Option(min=1, help="Threads per run \\[default: cores / jobs].")
     ] = None,
     rows: Annotated[
         str | None, typer.Option(help="Train only these rows (comma-separated labels).")
     ] = None,
+    dry_run: Annotated[
+        bool, typer.Option("--dry-run", help="Print the plan and estimated time only.", **FLAG)
+    ] = False,
 ) -> None:
     """Train what a paper artefact needs (skipping finished runs), then report and plot."""
     from dsmarl.experiments.reproduce import reproduce as run_recipe
-    from dsmarl.spec import SpecError
 
-    if executor not in ("local", "ray"):
-        raise fail(f"--executor must be local or ray, got {executor!r}")
-    try:
-        result = run_recipe(
-            target, budget=budget, seeds=seeds, jobs=jobs, executor=executor,
-            address=address, out=out, threads=threads, console=errors,
-            rows=[r.strip() for r in rows.split(",")] if rows else None,
-        )  # fmt: skip
-    except (SpecError, FileNotFoundError, ValueError) as error:
-        raise fail(str(error)) from None
+    result = run_recipe(
+        target, budget=budget, seeds=seeds, jobs=jobs, executor=executor, address=address,
+        out=out, threads=threads, rows=[r.strip() for r in rows.split(",")] if rows else None,
+        dry_run=dry_run, console=errors, report_console=console,
+    )  # fmt: skip
     for name, report_dir in result.reports.items():
-        console.print(f"{name}: report in {report_dir}", highlight=False)
+        errors.print(f"{name}: report in {escape(str(report_dir))}", highlight=False)
     if result.failed:
-        raise fail(f"{len(result.failed)} run(s) failed; see above", code=1)
+        raise fail(f"{len(result.failed)} run(s) failed; see above", code=RUN_FAILED)
 
 
 @app.command()
+@guarded
 def report(
     report_dir: Annotated[Path, typer.Argument(help="A report directory, e.g. runs/quick/table1.")],
 ) -> None:
     """Print a reproduction's report again (and rewrite its files) from its runs."""
     from dsmarl.experiments.reproduce import report_again
 
-    try:
-        report_again(report_dir, console)
-    except FileNotFoundError as error:
-        raise fail(str(error)) from None
+    report_again(report_dir, console)
 
 
 @app.command()
+@guarded
 def plot(
     run_dirs: Annotated[list[Path] | None, typer.Argument(help="Run directories to draw.")] = None,
     recipe: Annotated[str | None, typer.Option(help="Draw a recipe's figures (fig3...).")] = None,
@@ -259,63 +331,39 @@ def plot(
 ) -> None:
     """Draw training curves (success and unsafety rates, thresholds, shield rates), PNG and PDF."""
     from dsmarl.experiments.plots import plot_runs
+    from dsmarl.experiments.reproduce import recipe_figures
 
+    if recipe is not None and run_dirs:
+        raise fail("give run directories or --recipe NAME, not both")
     if recipe is not None:
-        from dsmarl.experiments.expand import expand
-        from dsmarl.experiments.recipe import load_recipe
-        from dsmarl.experiments.reproduce import find_recipe, write_figures
-
-        try:
-            path = find_recipe(recipe)
-            written = write_figures(
-                load_recipe(path), expand(load_recipe(path), path, budget, runs_root), out
-            )
-        except FileNotFoundError as error:
-            raise fail(str(error)) from None
+        written = recipe_figures(recipe, budget, runs_root, out)
     elif run_dirs:
-        missing = [str(p) for p in run_dirs if not (p / "metrics.csv").exists()]
-        if missing:
-            raise fail(f"not run directories (no metrics.csv): {', '.join(missing)}")
         written = plot_runs(run_dirs, out)
     else:
         raise fail("give run directories or --recipe NAME")
     for path in written:
-        console.print(str(path), highlight=False)
+        console.print(escape(str(path)), highlight=False)
 
 
 @app.command()
+@guarded
 def render(
     run_dir: Annotated[Path | None, typer.Argument(help="A run whose trained policy acts.")] = None,
     policy: Annotated[
-        str, typer.Option(help="Without a run: random, backup or scripted.")
-    ] = "scripted",
-    episodes: Annotated[int, typer.Option(help="Episodes in the GIF.")] = 1,
-    seed: Annotated[int, typer.Option(help="Seed of the rendered episodes.")] = 0,
+        str | None,
+        typer.Option(help="Without a run: random, backup or scripted \\[default: scripted]."),
+    ] = None,
+    episodes: Annotated[int, typer.Option(min=1, help="Episodes in the GIF.")] = 1,
+    seed: Annotated[int, typer.Option(min=0, help="Seed of the rendered episodes.")] = 0,
     no_shield: Annotated[
-        bool, typer.Option("--no-shield", help="Trained policy without its shield.")
+        bool, typer.Option("--no-shield", help="Trained policy without its shield.", **FLAG)
     ] = False,
     out: Annotated[Path, typer.Option(help="GIF file to write.")] = Path("flocking.gif"),
 ) -> None:
     """Write a GIF of one environment: a trained policy (with its shield) or a built-in one."""
-    from dsmarl.envs.flocking import render_gif
+    from dsmarl.training.policy_eval import render_run
 
-    if run_dir is not None:
-        from dsmarl.training import RunInputError
-        from dsmarl.training.policy_eval import shielded_policy
-
-        try:
-            spec, act = shielded_policy(run_dir, shield=not no_shield)
-        except RunInputError as error:
-            raise fail(str(error)) from None
-        written = render_gif(out, act, episodes, seed, spec.env.task_options())
-    else:
-        if policy not in ("random", "backup", "scripted"):
-            raise fail(f"--policy must be random, backup or scripted, got {policy!r}")
-        backup = None
-        if policy == "backup":
-            from dsmarl.shield import DynamicShield
-            from dsmarl.spec import EnvSpec, ShieldSpec
-
-            backup = DynamicShield.from_spec(ShieldSpec(), EnvSpec()).backup
-        written = render_gif(out, policy, episodes, seed, backup_policy=backup)
-    console.print(f"wrote {written}", highlight=False)
+    written = render_run(
+        out, run_dir, policy=policy, episodes=episodes, seed=seed, shield=not no_shield
+    )
+    console.print(f"wrote {escape(str(written))}", highlight=False)

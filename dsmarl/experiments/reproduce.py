@@ -7,6 +7,7 @@ run again.  Runs are shared between recipes: Figure 3's runs are Table I's.
 from __future__ import annotations
 
 import json
+import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -52,6 +53,93 @@ class Reproduction:
         return [o for o in self.outcomes if not o.ok]
 
 
+@dataclass(frozen=True)
+class Plan:
+    """What a reproduction will do: every run it reports, and which of them it trains."""
+
+    budget: str
+    requests: list[RunRequest]
+    todo: list[RunRequest]
+    not_selected: int
+    jobs: int
+    threads: int
+    estimate_s: float | None
+    rate_source: str
+
+    def describe(self) -> str:
+        finished = len(self.requests) - len(self.todo) - self.not_selected
+        lines = [
+            f"{len(self.requests)} runs at budget {self.budget!r}: {finished} finished, "
+            f"{len(self.todo)} to train ({self.jobs} at a time, {self.threads} thread(s) each)"
+            + (f", {self.not_selected} not selected by --rows" if self.not_selected else "")
+        ]
+        if self.todo and self.estimate_s is not None:
+            lines.append(
+                f"estimated wall time {_duration(self.estimate_s)} ({self.rate_source}; "
+                "runs with a shield are faster, unfinished runs resume)"
+            )
+        lines += [f"  train {r.label}, seed {r.seed} -> {r.run_dir}" for r in self.todo]
+        return "\n".join(lines)
+
+
+# Seconds per training episode on one thread of this project's 2-core machine, measured on the
+# paper-budget single runs (25-34 min for 100,000 episodes, two runs at a time); used until a
+# finished run of the reproduction gives a rate of its own.
+REFERENCE_SECONDS_PER_EPISODE = 0.019
+
+
+def plan_reproduction(
+    recipes: list[tuple[Path, RecipeSpec]],
+    budget: str,
+    out: Path,
+    *,
+    seeds: int | None = None,
+    rows: list[str] | None = None,
+    jobs: int | None = None,
+    threads: int | None = None,
+) -> tuple[Plan, dict[Path, list[RunRequest]]]:
+    plans = {path: expand(recipe, path, budget, out, seeds) for path, recipe in recipes}
+    unique = list({r.run_dir: r for requests in plans.values() for r in requests}.values())
+    if rows is not None:
+        known = {r.label for r in unique}
+        unknown = [label for label in rows if label not in known]
+        if unknown:
+            raise ValueError(
+                f"--rows: no row {', '.join(map(repr, unknown))}; the rows are "
+                + ", ".join(map(repr, sorted(known)))
+            )
+    selected = [r for r in unique if rows is None or r.label in rows]
+    todo = pending(selected)
+    cores = free_cores()
+    jobs = max(1, min(jobs or cores, len(todo) or 1))
+    threads = threads or default_threads(jobs, cores)
+    rate, source = _seconds_per_episode(unique)
+    episodes = sum(r.spec.total_episodes for r in todo)
+    estimate = episodes * rate / jobs if todo else 0.0
+    plan = Plan(budget, unique, todo, len(unique) - len(selected), jobs, threads, estimate, source)
+    return plan, plans
+
+
+def _seconds_per_episode(requests: list[RunRequest]) -> tuple[float, str]:
+    seconds = episodes = 0.0
+    for request in requests:
+        try:
+            manifest = read_json(request.run_dir / "manifest.json")
+        except (OSError, ValueError):
+            continue
+        if manifest.get("status") == "finished" and manifest.get("threads", {}).get("torch") == 1:
+            seconds += float(manifest["wall_time_s"])
+            episodes += request.spec.total_episodes
+    if episodes:
+        return seconds / episodes, "rate of this reproduction's finished runs"
+    return REFERENCE_SECONDS_PER_EPISODE, "rate measured on this project's 2-core machine"
+
+
+def _duration(seconds: float) -> str:
+    minutes = round(seconds / 60)
+    return f"{minutes // 60} h {minutes % 60:02d} min" if minutes >= 60 else f"{minutes} min"
+
+
 def reproduce(
     target: str,
     *,
@@ -63,35 +151,30 @@ def reproduce(
     out: Path = Path("runs"),
     threads: int | None = None,
     rows: list[str] | None = None,
+    dry_run: bool = False,
     console: Console | None = None,
+    report_console: Console | None = None,
 ) -> Reproduction:
     """Train what the recipe(s) need at `budget`, then write the report and figures.
 
-    `rows`: train only these row labels (the report still shows every row, missing ones empty).
+    `rows`: train only these row labels (the report shows every row, missing ones as missing).
+    Progress goes to `console` (stderr), the report's tables to `report_console` (stdout).
     """
     console = console or Console(stderr=True)
+    report_console = report_console or Console()
+    if executor not in ("local", "ray"):
+        raise ValueError(f"--executor must be local or ray, got {executor!r}")
+    if executor == "local" and address is not None:
+        raise ValueError("--address names a Ray cluster; it needs --executor ray")
     names = TARGETS if target == "all" else (target,)
     recipes = [(path, load_recipe(path)) for path in map(find_recipe, names)]
-    plans = {path: expand(recipe, path, budget, out, seeds) for path, recipe in recipes}
-    unique = {r.run_dir: r for requests in plans.values() for r in requests}
-    if rows is not None:
-        known = {r.label for r in unique.values()}
-        unknown = [label for label in rows if label not in known]
-        if unknown:
-            raise ValueError(
-                f"--rows: no row {', '.join(map(repr, unknown))}; the rows are "
-                + ", ".join(map(repr, sorted(known)))
-            )
-    trainable = [r for r in unique.values() if rows is None or r.label in rows]
-    todo = pending(trainable)
-    cores = free_cores()
-    jobs = max(1, min(jobs or cores, len(todo) or 1))
-    threads = threads or default_threads(jobs, cores)
-    console.print(
-        f"{len(unique)} runs at budget {budget!r}: {len(unique) - len(todo)} finished, "
-        f"{len(todo)} to run on {executor} ({jobs} at a time, {threads} thread(s) each)"
+    plan, plans = plan_reproduction(
+        recipes, budget, out, seeds=seeds, rows=rows, jobs=jobs, threads=threads
     )
+    console.print(plan.describe(), highlight=False)
     result = Reproduction()
+    if dry_run:
+        return result
 
     def on_done(outcome: Outcome) -> None:
         result.outcomes.append(outcome)
@@ -104,16 +187,16 @@ def reproduce(
     except DirectoryLocked as error:
         raise ValueError(str(error)) from None
     try:
-        with RunOverview(list(unique.values()), console):
+        with RunOverview(plan.requests, console):
             if executor == "ray":
-                run_ray(todo, threads, address, on_done)
+                run_ray(plan.todo, plan.threads, address, on_done)
             else:
-                run_local(todo, jobs, threads, on_done)
+                run_local(plan.todo, plan.jobs, plan.threads, on_done)
     finally:
         lock.release()
     console.print(f"training done in {time.perf_counter() - started:.0f} s")
     for path, recipe in recipes:
-        report_dir, figures = write_outputs(recipe, path, plans[path], budget, out, console)
+        report_dir, figures = write_outputs(recipe, path, plans[path], budget, out, report_console)
         result.reports[recipe.name] = report_dir
         result.figures.extend(figures)
     return result
@@ -160,9 +243,11 @@ def write_outputs(recipe, recipe_path, requests, budget, out, console) -> tuple[
     seeds = sorted({r.seed for r in requests})
     report = collect(recipe, runs, extra, budget=budget, seeds=seeds)
     write_report(report, report_dir)
+    # Paths relative to the report directory, so that a committed reproduction reports again
+    # from any clone of the repository.
     atomic_write_json(report_dir / "runs.json", {
-        "recipe": str(Path(recipe_path).resolve()), "budget": budget,
-        "runs": {label: [str(p.resolve()) for p in paths] for label, paths in runs.items()},
+        "recipe": _relative(Path(recipe_path), report_dir), "budget": budget,
+        "runs": {label: [_relative(p, report_dir) for p in paths] for label, paths in runs.items()},
     })  # fmt: skip
     render_report(report, console)
     return report_dir, write_figures(recipe, requests, report_dir)
@@ -188,6 +273,13 @@ def write_figures(recipe: RecipeSpec, requests: list[RunRequest], out_dir: Path)
     return figures
 
 
+def recipe_figures(target: str, budget: str, runs_root: Path, out: Path) -> list[Path]:
+    """`dsmarl plot --recipe fig3`: a recipe's figures from the runs under `runs_root`."""
+    path = find_recipe(target)
+    recipe = load_recipe(path)
+    return write_figures(recipe, expand(recipe, path, budget, runs_root), out)
+
+
 def report_again(report_dir: Path, console: Console) -> Path:
     """`dsmarl report DIR`: collect and render the report of a reproduction again."""
     from dsmarl.experiments.report import collect, render_report, write_report
@@ -198,9 +290,9 @@ def report_again(report_dir: Path, console: Console) -> Path:
             f"{report_dir} has no runs.json; expected the report directory of a `dsmarl reproduce` (e.g. runs/quick/table1)"
         )
     saved = json.loads(index.read_text())
-    recipe_path = Path(saved["recipe"])
+    recipe_path = Path(report_dir) / saved["recipe"]
     recipe = load_recipe(recipe_path)
-    runs = {label: [Path(p) for p in paths] for label, paths in saved["runs"].items()}
+    runs = {label: [Path(report_dir) / p for p in paths] for label, paths in saved["runs"].items()}
     requests = [
         RunRequest(label, _seed_of(p), None, p) for label, paths in runs.items() for p in paths
     ]  # type: ignore[arg-type]
@@ -211,6 +303,10 @@ def report_again(report_dir: Path, console: Console) -> Path:
     write_report(report, Path(report_dir))
     render_report(report, console)
     return Path(report_dir)
+
+
+def _relative(path: Path, start: Path) -> str:
+    return os.path.relpath(Path(path).resolve(), Path(start).resolve())
 
 
 def _seed_of(run_dir: Path) -> int:

@@ -36,7 +36,7 @@ import numba
 import numpy as np
 
 from dsmarl.shield.context import ShieldContext
-from dsmarl.spec.registry import register_backup_policy
+from dsmarl.spec.registry import backup_policies
 
 __all__ = [
     "MIN_DISTANCE",
@@ -142,7 +142,7 @@ def repulsive_where(
             actions[r, 1] = ay
 
 
-@register_backup_policy("repulsive_field")
+@backup_policies.register_builtin("repulsive_field")
 def repulsive_field(
     observations: np.ndarray, context: ShieldContext, backup_spec: Any
 ) -> np.ndarray:

@@ -39,7 +39,7 @@ import numba
 import numpy as np
 
 from dsmarl.shield.context import ShieldContext
-from dsmarl.spec.registry import register_metric
+from dsmarl.spec.registry import metrics
 
 __all__ = [
     "agent_clearance",
@@ -215,7 +215,7 @@ def _as_batch(observations: np.ndarray, actions: np.ndarray) -> tuple[np.ndarray
     return obs, act
 
 
-@register_metric("obstacle_clearance")
+@metrics.register_builtin("obstacle_clearance")
 def obstacle_clearance_metric(
     observations: np.ndarray, actions: np.ndarray, context: ShieldContext
 ) -> np.ndarray:
@@ -238,7 +238,7 @@ def obstacle_clearance_metric(
     ).reshape(obs.shape[:2])
 
 
-@register_metric("agent_clearance")
+@metrics.register_builtin("agent_clearance")
 def agent_clearance_metric(
     observations: np.ndarray, actions: np.ndarray, context: ShieldContext
 ) -> np.ndarray:

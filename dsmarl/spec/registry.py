@@ -3,8 +3,10 @@
 A spec names its metrics and backup policy by string; this module is where those names live.
 It sits in `dsmarl.spec` (the bottom layer) so that a spec can be validated without importing
 the shield.  The built-in names are reserved here; their implementations are attached by
-`dsmarl.shield` when it is imported.  User code registers its own with the decorators, in a
-module that the spec lists under `plugins:` so that it is imported before validation.
+`dsmarl.shield` when it is imported (the shield looks functions up, so it has always been
+imported by then).  User code registers its own with the decorators, in a module that the spec
+lists under `plugins:` so that it is imported before validation; replacing a built-in takes
+`replace=True`, and the built-in then never overrides it.
 """
 
 from __future__ import annotations
@@ -25,26 +27,33 @@ class Registry:
 
     def register(self, name: str, *, replace: bool = False) -> Callable[[F], F]:
         """Decorator: `@metrics.register("my_metric")` adds the function under `name`."""
+        taken = name in self._functions or name in self._builtin
+        if taken and not replace:
+            what = "a built-in" if name in self._builtin else "already registered"
+            raise ValueError(
+                f"{self.kind} {name!r} is {what}; choose another name, or pass replace=True to override it"
+            )
 
         def decorator(function: F) -> F:
-            if name in self._functions and not replace:
-                raise ValueError(
-                    f"{self.kind} {name!r} is already registered; pass replace=True to override"
-                )
             self._functions[name] = function
+            return function
+
+        return decorator
+
+    def register_builtin(self, name: str) -> Callable[[F], F]:
+        """Decorator for dsmarl's own implementations: a user's replacement, if any, wins."""
+        if name not in self._builtin:
+            raise ValueError(f"{name!r} is not a built-in {self.kind}")
+
+        def decorator(function: F) -> F:
+            self._functions.setdefault(name, function)
             return function
 
         return decorator
 
     def get(self, name: str) -> Callable[..., Any]:
         if name not in self._functions:
-            if name in self._builtin:
-                # The built-ins are implemented in dsmarl.shield; importing it registers them.
-                import importlib
-
-                importlib.import_module("dsmarl.shield")
-            if name not in self._functions:
-                raise KeyError(f"unknown {self.kind} {name!r}; known: {', '.join(self.names())}")
+            raise KeyError(f"unknown {self.kind} {name!r}; known: {', '.join(self.names())}")
         return self._functions[name]
 
     def names(self) -> list[str]:

@@ -10,6 +10,7 @@ from dsmarl.training.progress import LogReporter, Reporter, RichReporter
 from dsmarl.training.run import (
     RunFailed,
     RunInputError,
+    check_spec,
     prepare_spec,
     read_run_spec,
     run_status,
@@ -24,6 +25,7 @@ __all__ = [
     "RunFailed",
     "RunInputError",
     "Trainer",
+    "check_spec",
     "evaluate_run",
     "load_policy",
     "parse_thresholds",

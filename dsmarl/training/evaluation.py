@@ -12,6 +12,7 @@ import numpy as np
 
 from dsmarl.envs.flocking import VecFlockingEnv
 from dsmarl.spec import EnvSpec
+from dsmarl.training.rates import episode_rates
 from dsmarl.training.shielding import ActionFilter
 
 MAX_EVAL_ENVS = 100
@@ -57,19 +58,7 @@ def evaluate(
         returns[result.done] = 0.0
         observations = result.observations
     e = {name: np.concatenate(parts) for name, parts in outcomes.items()}
-    unsafe = e["unsafe_col"] | e["unsafe_cross"]
-    return {
-        "episodes": int(episodes),
-        "success_rate": float(e["success"].mean()),
-        "unsafety_rate": float(unsafe.mean()),
-        "unsafety_rate_col": float(e["unsafe_col"].mean()),
-        "unsafety_rate_cross": float(e["unsafe_cross"].mean()),
-        "out_of_arena_rate": float(e["out_of_arena"].mean()),
-        "timeout_rate": float(e["truncated"].mean()),
-        "intervention_rate": overridden_steps / agent_steps if agent_steps else 0.0,
-        "mean_return": float(e["episode_return"].mean()),
-        "mean_length": float(e["episode_length"].mean()),
-    }
+    return {"episodes": int(episodes), **episode_rates(e, agent_steps, overridden_steps)}
 
 
 OUTCOMES = (

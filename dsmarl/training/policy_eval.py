@@ -6,6 +6,7 @@ the shield bought, beyond what the same shield gives at execution time (DESIGN Â
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -14,7 +15,7 @@ import torch
 
 from dsmarl.envs.flocking import VecFlockingEnv
 from dsmarl.shield import DynamicShield
-from dsmarl.spec import ExperimentSpec, ShieldSpec
+from dsmarl.spec import EnvSpec, ExperimentSpec, ShieldSpec
 from dsmarl.training.evaluation import evaluate, evaluation_seed
 from dsmarl.training.run import RunInputError, read_run_spec
 from dsmarl.training.shielding import ActionFilter
@@ -45,11 +46,18 @@ def parse_thresholds(text: str) -> dict[str, float]:
         try:
             if not sep:
                 raise ValueError
-            result[name.strip()] = float(value)
+            number = float(value)
         except ValueError:
             raise RunInputError(
                 f"--thresholds: expected name=value pairs like col=0.15,cross=0.25, got {part!r}"
             ) from None
+        if not math.isfinite(number):
+            raise RunInputError(
+                f"--thresholds: {name.strip()} must be a finite number, got {value}"
+            )
+        result[name.strip()] = number
+    if not result:
+        raise RunInputError("--thresholds: expected name=value pairs like col=0.15,cross=0.25")
     return result
 
 
@@ -61,6 +69,14 @@ def _dynamic_filter(shield_spec: ShieldSpec, spec: ExperimentSpec, thresholds: d
         raise RunInputError(
             f"thresholds must name exactly the categories {', '.join(names)}; unknown {unknown}, missing {missing}"
         )
+    for category in shield_spec.categories:
+        floor, ceiling = category.threshold.minimum, category.threshold.maximum
+        value = thresholds[category.name]
+        if (floor is not None and value < floor) or (ceiling is not None and value > ceiling):
+            raise RunInputError(
+                f"--thresholds: {category.name}={value} is outside the category's range "
+                f"[{floor}, {ceiling}]"
+            )
     shield_spec = shield_spec.model_copy(update={"kind": "dynamic"})
     action_filter = ActionFilter("dynamic", DynamicShield.from_spec(shield_spec, spec.env))
     return action_filter, np.array([thresholds[n] for n in names]), thresholds
@@ -75,10 +91,16 @@ def evaluate_run(
     thresholds: dict[str, float] | None = None,
 ) -> dict[str, Any]:
     """Evaluate a run's policy: its own shield (default), none, another run's, or at thresholds."""
-    spec, learner, own_thresholds = load_policy(run_dir)
-    episodes = episodes or spec.evaluation.episodes
     if shield_from is not None and thresholds is not None:
         raise RunInputError("give --shield-from or --thresholds, not both")
+    if no_shield and (shield_from is not None or thresholds is not None):
+        raise RunInputError(
+            "--no-shield evaluates without a shield; it cannot go with --shield-from or --thresholds"
+        )
+    if episodes is not None and episodes < 1:
+        raise RunInputError(f"--episodes must be >= 1, got {episodes}")
+    spec, learner, own_thresholds = load_policy(run_dir)
+    episodes = episodes or spec.evaluation.episodes
     if no_shield:
         action_filter, th, shield = ActionFilter("none", None), np.zeros(0), "none"
     elif shield_from is not None:
@@ -112,3 +134,31 @@ def shielded_policy(run_dir: str | Path, shield: bool = True):
         return action_filter(observations, proposed, "intervene", th).applied
 
     return spec, act
+
+
+def render_run(
+    out: str | Path,
+    run_dir: str | Path | None = None,
+    *,
+    policy: str | None = None,
+    episodes: int = 1,
+    seed: int = 0,
+    shield: bool = True,
+) -> Path:
+    """`dsmarl render`: a GIF of a run's trained policy, or of a built-in policy (no run)."""
+    from dsmarl.envs.flocking import render_gif
+
+    if run_dir is not None:
+        if policy is not None:
+            raise RunInputError("--policy picks a built-in policy; a run directory brings its own")
+        spec, act = shielded_policy(run_dir, shield=shield)
+        return render_gif(out, act, episodes, seed, spec.env.task_options())
+    policy = policy or "scripted"
+    if policy not in ("random", "backup", "scripted"):
+        raise RunInputError(f"--policy must be random, backup or scripted, got {policy!r}")
+    if not shield:
+        raise RunInputError("--no-shield applies to a run directory's policy")
+    backup = None
+    if policy == "backup":
+        backup = DynamicShield.from_spec(ShieldSpec(), EnvSpec()).backup
+    return render_gif(out, policy, episodes, seed, backup_policy=backup)

@@ -25,6 +25,7 @@ import torch
 from dsmarl import __version__
 from dsmarl.common.lock import LOCK_NAME, DirectoryLock, DirectoryLocked
 from dsmarl.learners import NonFiniteError
+from dsmarl.shield import DynamicShield
 from dsmarl.spec import ExperimentSpec, SpecError, dump_spec, load_spec, load_spec_text
 from dsmarl.training.checkpoints import CheckpointError, Checkpoints
 from dsmarl.training.files import atomic_write_bytes, atomic_write_json, read_json
@@ -37,6 +38,10 @@ from dsmarl.training.trainer import Trainer
 
 class RunInputError(ValueError):
     """The run cannot start as asked (exit code 2): nothing in the run directory is touched."""
+
+
+class UnresolvableBandWarning(UserWarning):
+    """The window N is too small to see an unsafety rate at a band's lower edge."""
 
 
 class RunFailed(RuntimeError):
@@ -79,6 +84,14 @@ def _resume_threads(threads: int | None, manifest: dict[str, Any]) -> int | None
             f"resume it with --threads {used} (or leave --threads out)"
         )
     return int(used)
+
+
+def check_spec(path: str | Path) -> ExperimentSpec:
+    """`dsmarl spec validate`: load a spec and build its shield, as `train` would."""
+    spec = load_spec(path)
+    if spec.shield.kind != "none":
+        DynamicShield.from_spec(spec.shield, spec.env)
+    return spec
 
 
 def read_run_spec(run_dir: Path) -> ExperimentSpec:
@@ -232,6 +245,7 @@ def _warn_unresolvable_band(spec: ExperimentSpec) -> None:
                 f"window N = {window} cannot resolve phase {index + 1}'s band lower edge "
                 f"{phase.band.lower} (N x lower < 1): only a window without unsafety loosens "
                 "the thresholds, and they mostly tighten",
+                UnresolvableBandWarning,
                 stacklevel=3,
             )
 
@@ -318,6 +332,7 @@ __all__ = [
     "RunFailed",
     "RunInputError",
     "SpecError",
+    "check_spec",
     "prepare_spec",
     "read_run_spec",
     "run_status",

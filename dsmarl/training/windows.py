@@ -12,6 +12,8 @@ from typing import Any
 
 import numpy as np
 
+from dsmarl.training.rates import episode_rates, unsafe_any
+
 EPISODE_FIELDS = (
     "success",
     "unsafe_col",
@@ -58,22 +60,9 @@ class WindowStats:
 
     def _close(self) -> dict[str, Any]:
         e = {name: np.concatenate(parts) for name, parts in self.episodes.items()}
-        unsafe_any = e["unsafe_col"] | e["unsafe_cross"]
-        summary = {
-            "success_rate": float(e["success"].mean()),
-            "unsafety_rate": float(unsafe_any.mean()),
-            "unsafety_rate_col": float(e["unsafe_col"].mean()),
-            "unsafety_rate_cross": float(e["unsafe_cross"].mean()),
-            "out_of_arena_rate": float(e["out_of_arena"].mean()),
-            "timeout_rate": float(e["truncated"].mean()),
-            "shield_termination_rate": float(e["shield_terminated"].mean()),
-            "intervention_rate": (
-                self.overridden_agent_steps / self.agent_steps if self.agent_steps else 0.0
-            ),
-            "mean_return": float(e["episode_return"].mean()),
-            "mean_length": float(e["episode_length"].mean()),
-            "unsafe_episodes": int(unsafe_any.sum()),
-        }
+        summary: dict[str, Any] = episode_rates(e, self.agent_steps, self.overridden_agent_steps)
+        summary["shield_termination_rate"] = float(e["shield_terminated"].mean())
+        summary["unsafe_episodes"] = int(unsafe_any(e).sum())
         for name, values in self.losses.items():
             summary[name] = float(np.mean(values))
         self.episodes, self.losses = {}, {}
