@@ -39,6 +39,34 @@ def git_commit() -> str | None:
     return result.stdout.strip() or None if result.returncode == 0 else None
 
 
+def cpu_model() -> str | None:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or None
+
+
+def machine() -> dict[str, Any]:
+    """What decides the last bits of a float: the same seed on another CPU kind diverges.
+
+    Measured: the same spec, seed and thread count on an AMD EPYC and an Intel AVX-512 machine
+    agree to ~1e-8 in the first window's mean return, then diverge (the learner's float32
+    matrix products take other kernels), so the numbers are reproducible per machine kind.
+    """
+    import llvmlite.binding
+    import torch
+
+    return {
+        "cpu": cpu_model(),
+        "llvm_host_cpu": llvmlite.binding.get_host_cpu_name(),
+        "torch_cpu_capability": torch.backends.cpu.get_cpu_capability(),
+        "cores": free_cores(),
+    }
+
+
 def spec_hash(spec_text: str) -> str:
     return hashlib.sha256(spec_text.encode("utf-8")).hexdigest()[:16]
 
@@ -59,6 +87,7 @@ def new_manifest(spec_text: str, seed: int, threads: int, device: str) -> dict[s
         "versions": versions,
         "git_commit": git_commit(),
         "host": socket.gethostname(),
+        "machine": machine(),
         "platform": platform.platform(),
         "started": now(),
         "finished": None,

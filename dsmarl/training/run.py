@@ -29,7 +29,7 @@ from dsmarl.shield import DynamicShield
 from dsmarl.spec import ExperimentSpec, SpecError, dump_spec, load_spec, load_spec_text
 from dsmarl.training.checkpoints import CheckpointError, Checkpoints
 from dsmarl.training.files import atomic_write_bytes, atomic_write_json, read_json
-from dsmarl.training.manifest import free_cores, git_commit, new_manifest, now
+from dsmarl.training.manifest import free_cores, git_commit, machine, new_manifest, now
 from dsmarl.training.metrics_log import MetricsLog, columns_for
 from dsmarl.training.progress import Reporter
 from dsmarl.training.scaling import scale_episodes
@@ -174,6 +174,7 @@ def _train_locked(spec, spec_text, run_dir, resuming, threads, reporter) -> dict
     trainer = Trainer(spec)
     checkpoints = Checkpoints(run_dir / "checkpoints")
     if resuming:
+        _warn_other_machine(read_json(run_dir / "manifest.json"))
         try:
             state = checkpoints.load_latest()
         except CheckpointError as error:
@@ -202,6 +203,7 @@ def _train_locked(spec, spec_text, run_dir, resuming, threads, reporter) -> dict
             "threads": threads_used,
             "git_commit": git_commit(),
             "dsmarl": __version__,
+            "machine": machine(),
         }
     )
     atomic_write_json(manifest_path, manifest)
@@ -234,6 +236,19 @@ def _train_locked(spec, spec_text, run_dir, resuming, threads, reporter) -> dict
         # Only after the manifest says finished: until then a killed run resumes from it.
         checkpoints.remove()
     return result
+
+
+def _warn_other_machine(manifest: dict[str, Any]) -> None:
+    started_on = manifest.get("machine")
+    here = machine()
+    keys = ("llvm_host_cpu", "torch_cpu_capability")
+    if started_on and any(started_on.get(k) != here[k] for k in keys):
+        warnings.warn(
+            f"this run started on another kind of CPU ({started_on.get('llvm_host_cpu')}, "
+            f"{started_on.get('torch_cpu_capability')}; here {here['llvm_host_cpu']}, "
+            f"{here['torch_cpu_capability']}): it continues, but not bit for bit as it would have there",
+            stacklevel=3,
+        )
 
 
 def _warn_unresolvable_band(spec: ExperimentSpec) -> None:

@@ -3,10 +3,10 @@
 A change that is not meant to change a number must leave these files as they are; one that is
 meant to regenerates them in the same commit and says so:
 
-    python tests/golden/golden.py        # retrains every golden run, rewrites expected/
+    python tests/golden/golden.py   # retrains every golden run, rewrites expected/<cpu kind>/
 
-The numbers depend on the numerical libraries, so the versions that made them are recorded
-beside them and the test skips (saying which version differs) on other versions.
+The numbers depend on the numerical libraries and on the kind of CPU (its float32 kernels), so
+those that made them are recorded beside them and the test skips, saying what differs, elsewhere.
 """
 
 from __future__ import annotations
@@ -21,10 +21,22 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 SPECS = HERE / "specs"
-EXPECTED = HERE / "expected"
+EXPECTED_ROOT = HERE / "expected"
 PINNED_PACKAGES = ("numpy", "numba", "torch")
 WALL_TIME = "wall_time_s"  # the one column that differs between identical runs
 THREADS = 1
+
+
+def machine_kind() -> str:
+    """expected/<this>/: one set of golden numbers per kind of CPU, e.g. rocketlake-AVX512."""
+    from dsmarl.training.manifest import machine
+
+    here = machine()
+    return f"{here['llvm_host_cpu']}-{here['torch_cpu_capability']}"
+
+
+def expected_dir() -> Path:
+    return EXPECTED_ROOT / machine_kind()
 
 
 def golden_names() -> list[str]:
@@ -32,8 +44,14 @@ def golden_names() -> list[str]:
 
 
 def current_versions() -> dict[str, str]:
+    """Library versions and the CPU kind: float32 kernels differ between CPU kinds."""
+    from dsmarl.training.manifest import machine
+
     versions = {"python": platform.python_version()}
     versions.update({name: metadata.version(name) for name in PINNED_PACKAGES})
+    here = machine()
+    versions["llvm_host_cpu"] = here["llvm_host_cpu"]
+    versions["torch_cpu_capability"] = here["torch_cpu_capability"]
     return versions
 
 
@@ -52,11 +70,12 @@ def read_metrics(path: Path) -> list[dict[str, str]]:
 
 def record() -> None:
     """Train every golden run and write its metrics.csv (less wall time) and eval.json."""
-    EXPECTED.mkdir(exist_ok=True)
+    expected = expected_dir()
+    expected.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as scratch:
         for name in golden_names():
             run = train_golden(name, Path(scratch) / name)
-            target = EXPECTED / name
+            target = expected / name
             target.mkdir(exist_ok=True)
             rows = read_metrics(run / "metrics.csv")
             columns = [c for c in rows[0] if c != WALL_TIME]
@@ -68,7 +87,7 @@ def record() -> None:
                 writer.writerows(rows)
             (target / "eval.json").write_text((run / "eval.json").read_text())
             print(f"recorded {name}: {len(rows)} windows")
-    (EXPECTED / "versions.json").write_text(json.dumps(current_versions(), indent=2) + "\n")
+    (expected / "versions.json").write_text(json.dumps(current_versions(), indent=2) + "\n")
 
 
 if __name__ == "__main__":

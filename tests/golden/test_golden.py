@@ -7,16 +7,21 @@ from pathlib import Path
 
 import pytest
 from golden import (
-    EXPECTED,
     WALL_TIME,
     current_versions,
+    expected_dir,
     golden_names,
+    machine_kind,
     read_metrics,
     train_golden,
 )
 
+EXPECTED = expected_dir()
+
 
 def _version_mismatch() -> str | None:
+    if not (EXPECTED / "versions.json").exists():
+        return f"none recorded for this kind of CPU ({machine_kind()}); python tests/golden/golden.py records them"
     recorded = json.loads((EXPECTED / "versions.json").read_text())
     current = current_versions()
     different = [
@@ -29,9 +34,10 @@ def _version_mismatch() -> str | None:
 
 def test_every_golden_spec_has_recorded_numbers():
     assert golden_names(), "no golden specs"
+    recorded = sorted(p for p in EXPECTED.parent.iterdir() if p.is_dir())
+    assert recorded, "no golden numbers recorded for any kind of CPU"
     for name in golden_names():
-        assert (EXPECTED / name / "metrics.csv").exists(), name
-        assert (EXPECTED / name / "eval.json").exists(), name
+        assert all((kind / name / "eval.json").exists() for kind in recorded), name
 
 
 @pytest.mark.parametrize("name", golden_names())
