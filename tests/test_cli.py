@@ -39,3 +39,17 @@ def test_console_script_is_installed():
     )
     assert result.returncode == 0, result.stderr
     assert __version__ in result.stdout
+
+
+def test_help_shows_every_default_and_no_metavar_on_flags():
+    import re
+
+    result = subprocess.run(
+        [sys.executable, "-m", "dsmarl", "train", "--help"],
+        capture_output=True, text=True, env={**__import__("os").environ, "COLUMNS": "200"},
+    )  # fmt: skip
+    assert "[default: runs/NAME-sSEED]" in result.stdout
+    assert "[default: free cores; on --resume, the run's]" in result.stdout
+    resume = next(line for line in result.stdout.splitlines() if "--resume" in line)
+    assert "<bool>" not in resume
+    assert not re.search(r"\w \.\s", result.stdout)  # no help text cut short by eaten markup

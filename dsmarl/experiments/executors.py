@@ -12,6 +12,7 @@ import os
 import signal
 import sys
 import traceback
+import warnings
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
@@ -32,6 +33,10 @@ class Outcome:
 
 
 def _train_one(request: RunRequest, threads: int) -> Outcome:
+    def show(message, category, filename, lineno, file=None, line=None) -> None:
+        print(f"warning: {request.run_dir}: {message}", file=sys.stderr, flush=True)
+
+    warnings.showwarning = show
     try:
         train(request.spec, request.run_dir, resume=True, threads=threads)
         return Outcome(request.run_dir, True)

@@ -106,12 +106,21 @@ def run_status(run_dir: Path) -> str | None:
     return read_json(manifest)["status"] if manifest.exists() else None
 
 
+def _only_leftovers(run_dir: Path) -> bool:
+    """Nothing but what a start killed before writing spec.yaml leaves: the lock, no checkpoint."""
+    for path in run_dir.iterdir():
+        empty_checkpoints = path.name == "checkpoints" and path.is_dir() and not any(path.iterdir())
+        if path.name != LOCK_NAME and not empty_checkpoints:
+            return False
+    return True
+
+
 def _check_run_directory(run_dir: Path, spec_text: str, resume: bool) -> bool:
     """Return True when an existing run is to be resumed; raise RunInputError if it cannot be."""
     if run_dir.exists() and not run_dir.is_dir():
         raise RunInputError(f"--out {run_dir} is a file, not a directory; choose another --out")
     existing = run_dir / "spec.yaml"
-    if not run_dir.exists() or not any(p.name != LOCK_NAME for p in run_dir.iterdir()):
+    if not run_dir.exists() or _only_leftovers(run_dir):
         return False
     if not existing.exists():
         raise RunInputError(
@@ -178,12 +187,21 @@ def _train_locked(spec, spec_text, run_dir, resuming, threads, reporter) -> dict
         try:
             state = checkpoints.load_latest()
         except CheckpointError as error:
+            manifest = read_json(run_dir / "manifest.json")
+            _fail(
+                manifest,
+                run_dir / "manifest.json",
+                float(manifest.get("wall_time_s", 0.0)),
+                time.perf_counter(),
+                str(error),
+            )
             raise RunFailed(str(error)) from None
         if state is not None:
             trainer.load_state_dict(state)
-    (run_dir / "checkpoints").mkdir(exist_ok=True)
     if not resuming:
+        # spec.yaml first: with it, the directory is a run that --resume continues.
         atomic_write_bytes(run_dir / "spec.yaml", spec_text.encode())
+    (run_dir / "checkpoints").mkdir(exist_ok=True)
     manifest_path = run_dir / "manifest.json"
     manifest = (
         read_json(manifest_path)

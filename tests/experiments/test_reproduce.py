@@ -147,3 +147,81 @@ def test_a_failed_run_is_reported_and_the_others_finish(tmp_path: Path):
     assert (out / "test" / "tiny-ds-s0" / "eval.json").exists()  # the other run finished
     report = json.loads((out / "test" / "tiny" / "report.json").read_text())
     assert "missing" in json.dumps(report)  # the failed row is reported, not dropped
+
+
+def _children(pid: int) -> list[int]:
+    found = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            found.append(int(stat.parent.name))
+    return found
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG is Linux's")
+def test_workers_die_with_a_sigkilled_driver_and_their_runs_resume(tmp_path: Path):
+    recipe = tmp_path / "long.yaml"
+    text = (
+        RECIPE.read_text()
+        .replace("test: {episodes_scale: 1.0", "long: {episodes_scale: 100.0")
+        .replace("tiny-maddpg.yaml", str(HERE / "tiny-maddpg.yaml"))
+    )
+    recipe.write_text(
+        text.replace("../training/tiny-ds.yaml", str(HERE.parent / "training" / "tiny-ds.yaml"))
+    )
+    out = tmp_path / "runs"
+    args = ["reproduce", str(recipe), "--budget", "long", "--jobs", "2", "--threads", "1"]
+    driver = subprocess.Popen(
+        [sys.executable, "-m", "dsmarl", *args, "--out", str(out)],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )  # fmt: skip
+    deadline = time.monotonic() + 120
+    while len(list(out.glob("long/*/manifest.json"))) < 2:
+        assert driver.poll() is None and time.monotonic() < deadline
+        time.sleep(0.1)
+    workers = _children(driver.pid)
+    assert len(workers) >= 2
+    os.kill(driver.pid, signal.SIGKILL)
+    driver.wait()
+    deadline = time.monotonic() + 10
+    while any(_alive(pid) for pid in workers) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not any(_alive(pid) for pid in workers), "pool workers outlived their driver"
+    # Their runs were left resumable: a rerun of the reproduction takes them up again.
+    for manifest in out.glob("long/*/manifest.json"):
+        assert json.loads(manifest.read_text())["status"] == "running"
+
+
+def test_a_rerun_prints_its_plan_to_stderr_and_its_table_to_stdout(local_runs: Path):
+    result = subprocess.run(
+        [sys.executable, "-m", "dsmarl", "reproduce", str(RECIPE), "--budget", "test",
+         "--out", str(local_runs)],
+        capture_output=True, text=True,
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    assert "4 runs at budget 'test': 4 finished, 0 to train" in result.stderr
+    assert "DS-MADDPG" in result.stdout and "runs at budget" not in result.stdout
+
+
+def test_dry_run_prints_the_plan_and_trains_nothing(tmp_path: Path):
+    runner = CliRunner()
+    result = runner.invoke(
+        app, ["reproduce", str(RECIPE), "--budget", "test", "--out", str(tmp_path), "--dry-run",
+              "--rows", "MADDPG", "--jobs", "1"],
+    )  # fmt: skip
+    assert result.exit_code == 0, result.output
+    assert "0 finished, 2 to train" in result.output and "2 not selected by --rows" in result.output
+    assert "estimated wall time" in result.output
+    assert "train MADDPG, seed 1" in result.output
+    assert not any(tmp_path.iterdir())

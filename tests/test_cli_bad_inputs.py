@@ -1,0 +1,195 @@
+"""Every bad input a new user tried: a clear one-line error naming what is wrong, the right exit
+code, and never a traceback. Each case runs the real command line in a subprocess."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY = ROOT / "tests" / "training" / "tiny-ds.yaml"
+RECIPE = ROOT / "tests" / "experiments" / "tiny-recipe.yaml"
+UNWRITABLE = "/proc/dsmarl-cannot-write-here"  # refused even to root
+
+# Bad variants of the tiny spec: (name, YAML appended or replacing a line).
+BAD_SPECS = {
+    "hidden": ("  hidden_sizes: [16, 16]", "  hidden_sizes: [16, -1]"),
+    "cuda": ("  hidden_sizes: [16, 16]", "  hidden_sizes: [16, 16]\n  device: cuda"),
+    "buffer": ("  buffer_size: 4000", "  buffer_size: 100"),
+    "batch": ("  batch_size: 64", "  batch_size: true"),
+    "initial": (
+        "shield:\n  window: 10",
+        "shield:\n  window: 10\n  categories:\n  - {name: col, metric: obstacle_clearance, threshold: {initial: 0.1, minimum: 0.2}}",
+    ),
+    "plugin": ("name: tiny-ds", "name: tiny-ds\nplugins: [replaces_builtin.py]"),
+}
+PLUGIN = """from dsmarl.spec import register_metric
+
+
+@register_metric("obstacle_clearance")
+def my_clearance(context, observations, actions):
+    return observations[..., 0]
+"""
+
+# (id, arguments, exit code, what the message must name). {tiny}, {run}, ... are filled in below.
+CASES = [
+    ("seed -1", "train {tiny} --seed -1 --out {tmp}/a", 2, "--seed"),
+    ("hidden size -1", "train {bad_hidden} --out {tmp}/a", 2, "hidden_sizes"),
+    ("cuda without a GPU", "train {bad_cuda} --out {tmp}/a", 2, "device"),
+    (
+        "episodes-scale inf",
+        "train {tiny} --episodes-scale inf --out {tmp}/a",
+        2,
+        "--episodes-scale",
+    ),
+    (
+        "episodes-scale nan",
+        "train {tiny} --episodes-scale nan --out {tmp}/a",
+        2,
+        "--episodes-scale",
+    ),
+    (
+        "episodes-scale too small",
+        "train {tiny} --episodes-scale 1e-9 --out {tmp}/a",
+        2,
+        "--episodes-scale",
+    ),
+    ("threads -3", "train {tiny} --threads -3 --out {tmp}/a", 2, "--threads"),
+    ("threads 0", "train {tiny} --threads 0 --out {tmp}/a", 2, "--threads"),
+    ("out is a file", "train {tiny} --out {file}", 2, "is a file"),
+    ("train: unwritable out", f"train {{tiny}} --out {UNWRITABLE}/run", 2, UNWRITABLE),
+    ("plot: unwritable out", f"plot {{run}} --out {UNWRITABLE}", 2, UNWRITABLE),
+    (
+        "reproduce: unwritable out",
+        f"reproduce {{recipe}} --budget test --out {UNWRITABLE}",
+        2,
+        UNWRITABLE,
+    ),
+    ("eval episodes -5", "eval {run} --episodes -5", 2, "--episodes"),
+    ("eval episodes 0", "eval {run} --episodes 0", 2, "--episodes"),
+    ("eval a half-made directory", "eval {half}", 2, "no trained policy"),
+    (
+        "ray without a cluster",
+        "reproduce {recipe} --budget test --executor ray --address auto --out {tmp}/r",
+        2,
+        "Ray",
+    ),
+    (
+        "unknown executor",
+        "reproduce {recipe} --budget test --executor slurm --out {tmp}/r",
+        2,
+        "--executor",
+    ),
+    (
+        "no readable checkpoint",
+        "train {tiny} --out {corrupt} --resume --threads 1",
+        1,
+        "no checkpoint",
+    ),
+    ("buffer below warm-up", "train {bad_buffer} --out {tmp}/a", 2, "buffer_size"),
+    ("batch_size true", "train {bad_batch} --out {tmp}/a", 2, "batch_size"),
+    ("initial below minimum", "train {bad_initial} --out {tmp}/a", 2, "initial"),
+    ("jobs 0", "reproduce {recipe} --budget test --jobs 0 --out {tmp}/r", 2, "--jobs"),
+    ("seeds -1", "reproduce {recipe} --budget test --seeds -1 --out {tmp}/r", 2, "--seeds"),
+    ("seeds 0", "reproduce {recipe} --budget test --seeds 0 --out {tmp}/r", 2, "--seeds"),
+    ("unknown row", "reproduce {recipe} --budget test --rows Nope --out {tmp}/r", 2, "--rows"),
+    ("thresholds col=-1", "eval {run} --thresholds col=-1,cross=0.2", 2, "col=-1"),
+    ("thresholds nan", "eval {run} --thresholds col=0.1,cross=nan", 2, "finite"),
+    ("no-shield with shield-from", "eval {run} --no-shield --shield-from {run}", 2, "--no-shield"),
+    (
+        "no-shield with thresholds",
+        "eval {run} --no-shield --thresholds col=0.1,cross=0.2",
+        2,
+        "--no-shield",
+    ),
+    (
+        "render a run with --policy",
+        "render {run} --policy scripted --out {tmp}/x.gif",
+        2,
+        "--policy",
+    ),
+    (
+        "address with the local executor",
+        "reproduce {recipe} --budget test --address 10.0.0.1:6379 --out {tmp}/r",
+        2,
+        "--address",
+    ),
+    ("plugin replaces a built-in: validate", "spec validate {bad_plugin}", 2, "obstacle_clearance"),
+    (
+        "plugin replaces a built-in: train",
+        "train {bad_plugin} --out {tmp}/a",
+        2,
+        "obstacle_clearance",
+    ),
+]
+
+
+@pytest.fixture(scope="module")
+def places(tmp_path_factory) -> dict[str, str]:
+    from dsmarl.spec import load_spec
+    from dsmarl.training import train
+
+    root = tmp_path_factory.mktemp("cli")
+    run = root / "run"
+    train(load_spec(TINY), run, threads=1)
+    half = root / "half"
+    half.mkdir()
+    shutil.copy(run / "spec.yaml", half / "spec.yaml")
+    corrupt = root / "corrupt"
+    shutil.copytree(run, corrupt)
+    manifest = json.loads((corrupt / "manifest.json").read_text())
+    (corrupt / "manifest.json").write_text(json.dumps({**manifest, "status": "running"}))
+    for name in ("latest.pt", "previous.pt"):
+        (corrupt / "checkpoints" / name).write_bytes(b"")
+    file = root / "a-file"
+    file.write_text("not a directory")
+    (root / "replaces_builtin.py").write_text(PLUGIN)
+    text = TINY.read_text()
+    found = {"tiny": str(TINY), "run": str(run), "half": str(half), "corrupt": str(corrupt)}
+    for name, (old, new) in BAD_SPECS.items():
+        assert old in text, name
+        path = root / f"bad-{name}.yaml"
+        path.write_text(text.replace(old, new, 1))
+        found[f"bad_{name}"] = str(path)
+    return {**found, "file": str(file), "recipe": str(RECIPE), "tmp": str(root / "scratch")}
+
+
+def run_cli(arguments: str, places: dict[str, str]) -> subprocess.CompletedProcess:
+    argv = [part.format(**places) for part in arguments.split()]
+    return subprocess.run(
+        [sys.executable, "-m", "dsmarl", *argv], capture_output=True, text=True, timeout=120
+    )
+
+
+@pytest.mark.parametrize(
+    ("arguments", "code", "named"), [c[1:] for c in CASES], ids=[c[0] for c in CASES]
+)
+def test_bad_input_is_a_clear_error(places, arguments: str, code: int, named: str):
+    if "cuda" in arguments and torch.cuda.is_available():
+        pytest.skip("this machine has CUDA")
+    result = run_cli(arguments, places)
+    output = result.stdout + result.stderr
+    assert result.returncode == code, output
+    assert "Traceback" not in output, output
+    assert named in output, output
+    if "{bad_" in arguments:  # spec errors name the file and the line
+        assert "bad-" in output and "line" in output, output
+
+
+def test_bad_input_leaves_no_directory_behind(places):
+    assert not Path(places["tmp"], "a").exists()
+
+
+def test_threads_above_the_cores_warn_and_run(places, tmp_path: Path):
+    result = run_cli(f"train {{tiny}} --threads 64 --quiet --out {tmp_path}/run", places)
+    assert result.returncode == 0, result.stderr
+    assert "warning: 64 threads on" in result.stderr
+    manifest = json.loads((tmp_path / "run" / "manifest.json").read_text())
+    assert manifest["threads"]["torch"] == 64
+    assert manifest["threads"]["numba"] <= 64  # what numba really runs, not what was asked
