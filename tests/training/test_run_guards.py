@@ -43,9 +43,9 @@ def reference(tmp_path_factory) -> Path:
 
 def test_a_second_writer_is_refused_naming_the_holder(tmp_path: Path):
     run = tmp_path / "run"
-    with DirectoryLock(run, "run directory"):
-        with pytest.raises(RunInputError, match=rf"in use.*pid {os.getpid()}, started 20"):
-            train(load_spec(TINY), run, threads=1)
+    refused = pytest.raises(RunInputError, match=rf"in use.*pid {os.getpid()}, started 20")
+    with DirectoryLock(run, "run directory"), refused:
+        train(load_spec(TINY), run, threads=1)
     train(load_spec(TINY), run, threads=1)  # free again once the holder lets go
 
 
