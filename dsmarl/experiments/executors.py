@@ -18,9 +18,9 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
 
+from dsmarl.common.files import atomic_write_bytes
 from dsmarl.experiments.expand import RunRequest
 from dsmarl.training import run_status, train
-from dsmarl.training.files import atomic_write_bytes
 
 SMALL_FILES = ("spec.yaml", "manifest.json", "metrics.csv", "eval.json", "checkpoints/policy.pt")
 

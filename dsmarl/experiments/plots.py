@@ -94,19 +94,13 @@ def read_spec(run_dir: str | Path) -> ExperimentSpec | None:
         return None
 
 
-def phase_boundaries(spec: ExperimentSpec) -> list[float]:
-    """Episode counts at which a phase ends and the next begins."""
-    ends = np.cumsum([phase.episodes for phase in spec.schedule])
-    return [float(end) for end in ends[:-1]]
-
-
 def figure_boundaries(curves: Mapping[str, Sequence[Path]]) -> list[float]:
     """The phase boundaries of the first row with more than one phase (fig4: DS-MADDPG's)."""
     for runs in curves.values():
         for run_dir in runs:
             spec = read_spec(run_dir)
             if spec is not None and len(spec.schedule) > 1:
-                return phase_boundaries(spec)
+                return [float(end) for end in spec.phases.boundaries]
     return []
 
 

@@ -21,6 +21,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
+from dsmarl.common.files import atomic_write_text, read_json
 from dsmarl.experiments.recipe import COLUMNS, RecipeSpec
 from dsmarl.experiments.report_format import (
     CSV_COLUMNS,
@@ -44,7 +45,6 @@ from dsmarl.experiments.report_model import (
     SeedRun,
 )
 from dsmarl.experiments.stats import bootstrap_ci, claim_verdict
-from dsmarl.training.files import atomic_write_text, read_json
 
 __all__ = [
     "COLUMN_TITLES",

@@ -17,12 +17,12 @@ from rich.console import Console
 from rich.live import Live
 from rich.table import Table
 
+from dsmarl.common.cores import free_cores
+from dsmarl.common.files import atomic_write_json, read_json
 from dsmarl.common.lock import DirectoryLock, DirectoryLocked
 from dsmarl.experiments.executors import Outcome, default_threads, pending, run_local, run_ray
 from dsmarl.experiments.expand import RunRequest, budget_dir, expand, slug
 from dsmarl.experiments.recipe import RecipeSpec, load_recipe
-from dsmarl.training.files import atomic_write_json, read_json
-from dsmarl.training.manifest import free_cores
 
 TARGETS = ("table1", "fig3", "fig4", "fig5")
 REPO_ROOT = Path(__file__).resolve().parents[2]

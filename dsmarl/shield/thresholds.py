@@ -4,7 +4,7 @@
     th_m + delta   if N_unsafe_m / N >  upper
     th_m           otherwise
 
-then optionally clamped to [minimum, maximum] (DESIGN §4).  A higher unsafety rate can only
+then clamped to [minimum, maximum] where they are set (docs/design.md, "Eq. (1)").  A higher unsafety rate can only
 raise the threshold (tighten the shield), so the result is non-decreasing in the rate.
 
 `ThresholdController` keeps, per category, the current threshold and the count of real
@@ -17,11 +17,13 @@ finished in, and the band used is the one in force for the episode that closes t
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+
+from dsmarl.spec.rules import check_band, check_clamp, check_delta, check_window, duplicate_name
 
 
 def update_threshold(
@@ -37,14 +39,10 @@ def update_threshold(
     """One application of Eq. (1) to threshold `th` given the window's unsafety rate."""
     if math.isnan(unsafe_rate):
         raise ValueError("unsafe_rate is NaN")
-    if lower > upper:
-        raise ValueError(f"band lower ({lower}) must be <= upper ({upper})")
-    if delta < 0:
-        raise ValueError(f"delta ({delta}) must be >= 0")
-    if minimum is not None and maximum is not None and minimum > maximum:
-        raise ValueError(f"minimum ({minimum}) must be <= maximum ({maximum})")
-    # The lower test comes first: with lower == upper a rate equal to both loosens, as Eq. (1)
-    # reads top to bottom.
+    # The spec's rules (dsmarl.spec.rules), so the shield accepts exactly what a spec may hold.
+    check_band(lower, upper)
+    check_delta(delta)
+    check_clamp(minimum, maximum)
     if unsafe_rate <= lower:
         new = th - delta
     elif unsafe_rate > upper:
@@ -102,15 +100,18 @@ class ThresholdController:
         maximum: float | Sequence[float | None] | None = None,
     ) -> None:
         self.names = tuple(names)
-        if len(set(self.names)) != len(self.names):
-            raise ValueError(f"category names must be unique: {self.names}")
-        if int(window) < 1:
-            raise ValueError(f"window ({window}) must be >= 1")
+        twice = duplicate_name(self.names)
+        if twice is not None:
+            raise ValueError(f"category name {twice!r} is used twice; names must be unique")
+        check_window(window)
         count = len(self.names)
         self.window = int(window)
         self.delta = [float(d) for d in _per_category(delta, count, "delta")]  # type: ignore[arg-type]
         self.minimum = _per_category(minimum, count, "minimum")
         self.maximum = _per_category(maximum, count, "maximum")
+        for step, low, high in zip(self.delta, self.minimum, self.maximum, strict=True):
+            check_delta(step)
+            check_clamp(low, high)
         start = _per_category(initial, count, "initial")
         self._thresholds = np.array(start, dtype=np.float64)
         self._counts = np.zeros(count, dtype=np.int64)  # real unsafeties in the open window
@@ -119,14 +120,14 @@ class ThresholdController:
         self.updates: list[WindowUpdate] = []
 
     @classmethod
-    def from_spec(cls, shield_spec: Any, window: int | None = None) -> ThresholdController:
-        """From a `ShieldSpec`; `window` overrides `shield_spec.window` (e.g. when scaled)."""
+    def from_spec(cls, shield_spec: Any) -> ThresholdController:
+        """From a validated `ShieldSpec` (its window is already scaled by --episodes-scale)."""
         categories = shield_spec.categories
         return cls(
             names=[c.name for c in categories],
             initial=[c.threshold.initial for c in categories],
             delta=[c.threshold.delta for c in categories],
-            window=shield_spec.window if window is None else window,
+            window=shield_spec.window,
             minimum=[c.threshold.minimum for c in categories],
             maximum=[c.threshold.maximum for c in categories],
         )
@@ -155,8 +156,10 @@ class ThresholdController:
     def record(
         self,
         finished_unsafe: np.ndarray,
-        lower: float | np.ndarray | None,
-        upper: float | np.ndarray | None,
+        lower: float | np.ndarray | None = None,
+        upper: float | np.ndarray | None = None,
+        *,
+        band_of: Callable[[int], Any] | None = None,
     ) -> list[WindowUpdate]:
         """Count finished episodes, in finishing order, and update at every window end.
 
@@ -164,8 +167,12 @@ class ThresholdController:
         lower, upper: the band of the phase in force, a scalar for the whole batch or an (E,)
             array giving each episode's band (a window uses the band of the episode closing it).
             None: count and log rates but keep the thresholds (e.g. a phase without a shield).
+        band_of: instead of lower and upper, a function of the 0-based number of the episode
+            closing a window that returns its band (with .lower and .upper) or None.
         Returns the windows closed by this batch, oldest first (also appended to `updates`).
         """
+        if band_of is not None and (lower is not None or upper is not None):
+            raise ValueError("give lower and upper, or band_of, not both")
         flags = np.asarray(finished_unsafe, dtype=bool)
         if flags.ndim == 1 and len(self.names) == 1:
             flags = flags[:, None]
@@ -187,8 +194,12 @@ class ThresholdController:
             self.episodes += take
             start += take
             if self._filled == self.window:
-                last = start - 1
-                closed.append(self._close(_band_at(lower, last), _band_at(upper, last)))
+                if band_of is not None:
+                    band = band_of(self.episodes - 1)
+                    edges = (None, None) if band is None else (band.lower, band.upper)
+                else:
+                    edges = (_band_at(lower, start - 1), _band_at(upper, start - 1))
+                closed.append(self._close(*edges))
         return closed
 
     def _close(self, lower: float | None, upper: float | None) -> WindowUpdate:

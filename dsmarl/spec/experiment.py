@@ -10,6 +10,7 @@ from dsmarl.spec.base import SpecModel
 from dsmarl.spec.env import EnvSpec
 from dsmarl.spec.errors import located
 from dsmarl.spec.learner import LearnerSpec
+from dsmarl.spec.rules import check_band
 from dsmarl.spec.shield import ShieldSpec
 
 SPEC_VERSION = 1
@@ -25,8 +26,7 @@ class BandSpec(SpecModel):
 
     @model_validator(mode="after")
     def _ordered(self) -> BandSpec:
-        if not self.lower < self.upper:
-            raise ValueError(f"lower ({self.lower}) must be < upper ({self.upper})")
+        check_band(self.lower, self.upper)
         return self
 
 
@@ -144,5 +144,12 @@ class ExperimentSpec(SpecModel):
         return self
 
     @property
+    def phases(self):
+        """The schedule's arithmetic (dsmarl.spec.schedule.Schedule)."""
+        from dsmarl.spec.schedule import Schedule
+
+        return Schedule(self.schedule)
+
+    @property
     def total_episodes(self) -> int:
-        return sum(phase.episodes for phase in self.schedule)
+        return self.phases.total_episodes

@@ -9,6 +9,7 @@ from pydantic import Field, StrictInt, field_validator, model_validator
 from dsmarl.spec.base import SpecModel
 from dsmarl.spec.errors import located
 from dsmarl.spec.registry import backup_policies, metrics
+from dsmarl.spec.rules import check_clamp, check_delta, duplicate_name
 
 KNOWN_EVENTS = ("col", "cross")  # the real unsafeties the flocking environment reports
 
@@ -31,8 +32,8 @@ class ThresholdSpec(SpecModel):
 
     @model_validator(mode="after")
     def _check_clamp(self) -> ThresholdSpec:
-        if self.minimum is not None and self.maximum is not None and self.minimum > self.maximum:
-            raise ValueError(f"minimum ({self.minimum}) must be <= maximum ({self.maximum})")
+        check_delta(self.delta)
+        check_clamp(self.minimum, self.maximum)
         if self.minimum is not None and self.initial < self.minimum:
             raise located(
                 ("initial",), f"initial ({self.initial}) must be >= minimum ({self.minimum})"
@@ -159,12 +160,12 @@ class ShieldSpec(SpecModel):
     @field_validator("categories")
     @classmethod
     def _unique_names(cls, categories: list[CategorySpec]) -> list[CategorySpec]:
-        seen: set[str] = set()
-        for index, category in enumerate(categories):
-            if category.name in seen:
-                raise located(
-                    (index, "name"),
-                    f"category name {category.name!r} is used twice; names must be unique",
-                )
-            seen.add(category.name)
+        twice = duplicate_name(c.name for c in categories)
+        if twice is not None:
+            index = [c.name for c in categories].index(
+                twice, [c.name for c in categories].index(twice) + 1
+            )
+            raise located(
+                (index, "name"), f"category name {twice!r} is used twice; names must be unique"
+            )
         return categories

@@ -16,7 +16,7 @@ from typing import Any
 
 import torch
 
-from dsmarl.training.files import atomic_write_bytes
+from dsmarl.common.files import atomic_write_bytes
 
 
 class CheckpointError(RuntimeError):

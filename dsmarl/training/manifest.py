@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import hashlib
-import os
 import platform
 import socket
 import subprocess
@@ -13,19 +12,13 @@ from pathlib import Path
 from typing import Any
 
 from dsmarl import __version__
+from dsmarl.common.cores import free_cores
 
 PACKAGES = ("numpy", "numba", "torch", "pydantic", "scipy")
 
 
 def now() -> str:
     return datetime.now(timezone.utc).isoformat(timespec="seconds")
-
-
-def free_cores() -> int:
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # not on Linux
-        return os.cpu_count() or 1
 
 
 def git_commit() -> str | None:

@@ -8,7 +8,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from dsmarl.training.files import atomic_write_text
+from dsmarl.common.files import atomic_write_text
 
 BASE_COLUMNS = [
     "window", "episodes", "phase", "mode",

@@ -23,13 +23,14 @@ import numba
 import torch
 
 from dsmarl import __version__
+from dsmarl.common.cores import free_cores
+from dsmarl.common.files import atomic_write_bytes, atomic_write_json, read_json
 from dsmarl.common.lock import LOCK_NAME, DirectoryLock, DirectoryLocked
 from dsmarl.learners import NonFiniteError
 from dsmarl.shield import DynamicShield
 from dsmarl.spec import ExperimentSpec, SpecError, dump_spec, load_spec, load_spec_text
 from dsmarl.training.checkpoints import CheckpointError, Checkpoints
-from dsmarl.training.files import atomic_write_bytes, atomic_write_json, read_json
-from dsmarl.training.manifest import free_cores, git_commit, machine, new_manifest, now
+from dsmarl.training.manifest import git_commit, machine, new_manifest, now
 from dsmarl.training.metrics_log import MetricsLog, columns_for
 from dsmarl.training.progress import Reporter
 from dsmarl.training.scaling import scale_episodes

@@ -81,10 +81,8 @@ class Trainer:
         self.rng = np.random.default_rng(np.random.SeedSequence([spec.seed, 0x5A3B]))
         self.windows = WindowStats(spec.shield.window)
         self.counters = Counters()
-        self.phase_ends = np.cumsum([phase.episodes for phase in spec.schedule])
-        self.band_lower = np.array([_band(phase, "lower") for phase in spec.schedule])
-        self.band_upper = np.array([_band(phase, "upper") for phase in spec.schedule])
-        self.total_episodes = int(self.phase_ends[-1])
+        self.schedule = spec.phases
+        self.total_episodes = self.schedule.total_episodes
         self.observations = self.env.reset()
         self.episode_return = np.zeros(self.env.num_envs)
 
@@ -93,14 +91,9 @@ class Trainer:
     def finished(self) -> bool:
         return self.counters.episodes >= self.total_episodes
 
-    def phase_index(self, episodes: int | np.ndarray) -> int | np.ndarray:
-        """Index of the phase that episode number `episodes` (0-based) belongs to."""
-        index = np.searchsorted(self.phase_ends, episodes, side="right")
-        return np.minimum(index, len(self.phase_ends) - 1)
-
     @property
     def phase(self) -> PhaseSpec:
-        return self.spec.schedule[int(self.phase_index(self.counters.episodes))]
+        return self.schedule.phase(self.counters.episodes)
 
     @property
     def thresholds(self) -> np.ndarray:
@@ -193,8 +186,7 @@ class Trainer:
             "episode_length": result.episode_length[counted],
         }
         self.episode_return[done] = 0.0
-        numbers = self.counters.episodes + np.arange(counted.size)  # 0-based episode numbers
-        updates = self._update_thresholds(finished, numbers)
+        updates = self._update_thresholds(finished)
         closed = self.windows.add_episodes(finished)
         self.counters.episodes += counted.size
         self.counters.unsafe_episodes += int(
@@ -206,7 +198,7 @@ class Trainer:
         for index, summary in enumerate(closed):
             self.counters.windows += 1
             episodes = self.counters.windows * self.windows.window
-            phase = int(self.phase_index(episodes - 1))
+            phase = int(self.schedule.phase_index(episodes - 1))
             row = {
                 "window": self.counters.windows,
                 "episodes": episodes,
@@ -222,18 +214,14 @@ class Trainer:
             rows.append(row)
         return rows
 
-    def _update_thresholds(self, finished, numbers: np.ndarray) -> list:
+    def _update_thresholds(self, finished) -> list:
         if self.controller is None:
             return []
         flags = np.stack(
             [finished[f"unsafe_{c.event}"] for c in self.spec.shield.categories], axis=1
         )
-        phases = self.phase_index(numbers)
-        # Each episode carries the band of its own phase; a phase without a shield carries NaN,
-        # which leaves the thresholds as they are (no rate is <= NaN or > NaN).
-        lower = self.band_lower[phases]
-        upper = self.band_upper[phases]
-        return self.controller.record(flags, lower, upper)
+        # A window answers to the band of the phase of the episode that closes it.
+        return self.controller.record(flags, band_of=self.schedule.band)
 
     # -- evaluation -------------------------------------------------------------------------
     def evaluate(self, episodes: int, shielded: bool = True) -> dict[str, float]:
@@ -315,9 +303,3 @@ class Trainer:
         torch.set_rng_state(state["torch_rng"])
         self.observations = np.asarray(state["observations"]).copy()
         self.episode_return = np.asarray(state["episode_return"]).copy()
-
-
-def _band(phase: PhaseSpec, edge: str) -> float:
-    if phase.mode == "none" or phase.band is None:
-        return float("nan")
-    return float(getattr(phase.band, edge))

@@ -28,7 +28,6 @@ def test_from_spec_defaults() -> None:
     assert controller.names == ("col", "cross")
     np.testing.assert_array_equal(controller.thresholds, [0.8, 0.5])
     assert controller.window == 500
-    assert ThresholdController.from_spec(ShieldSpec(), window=50).window == 50
 
 
 def test_no_update_before_the_window_is_full() -> None:

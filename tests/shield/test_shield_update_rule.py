@@ -59,17 +59,44 @@ def test_rejects_bad_input() -> None:
         update_threshold(0.5, 0.0, lower=0.0, upper=0.1, delta=-0.05)
     with pytest.raises(ValueError):
         update_threshold(0.5, 0.0, **PHASE1, minimum=1.0, maximum=0.0)
+    # The spec's rules exactly: an empty band and a zero step are refused too.
+    with pytest.raises(ValueError, match="must be < upper"):
+        update_threshold(0.5, 0.0, lower=0.05, upper=0.05, delta=0.05)
+    with pytest.raises(ValueError, match="must be > 0"):
+        update_threshold(0.5, 0.0, **{**PHASE1, "delta": 0.0})
+
+
+@pytest.mark.parametrize(
+    ("band", "delta", "clamp"),
+    [((0.05, 0.05), 0.05, (None, None)), ((0.03, 0.06), 0.0, (None, None)),
+     ((0.03, 0.06), 0.05, (1.0, 0.0)), ((0.06, 0.03), 0.05, (None, None))],
+)  # fmt: skip
+def test_the_spec_and_the_rule_refuse_the_same_values(band, delta, clamp) -> None:
+    from pydantic import ValidationError
+
+    from dsmarl.spec.experiment import BandSpec
+    from dsmarl.spec.shield import ThresholdSpec
+
+    lower, upper = band
+    minimum, maximum = clamp
+    with pytest.raises(ValueError):
+        update_threshold(
+            0.5, 0.0, lower=lower, upper=upper, delta=delta, minimum=minimum, maximum=maximum
+        )
+    with pytest.raises(ValidationError):
+        BandSpec(lower=lower, upper=upper)
+        ThresholdSpec(initial=0.5, delta=delta, minimum=minimum, maximum=maximum)
 
 
 thresholds = st.floats(-5, 5, allow_nan=False)
 rates = st.floats(0, 1, allow_nan=False)
-deltas = st.floats(0, 1, allow_nan=False)
+deltas = st.floats(0, 1, allow_nan=False, exclude_min=True)
 
 
 @st.composite
 def bands(draw: st.DrawFn) -> tuple[float, float]:
-    lower = draw(st.floats(0, 1))
-    upper = draw(st.floats(lower, 1))
+    lower = draw(st.floats(0, 1, exclude_max=True))
+    upper = draw(st.floats(lower, 1, exclude_min=True))
     return lower, upper
 
 
