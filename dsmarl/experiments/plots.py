@@ -32,6 +32,7 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import FuncFormatter
 
 from dsmarl.spec import ExperimentSpec, load_spec
+from dsmarl.training.methods import method_class
 
 Boundary = float | Sequence[float] | None | Literal["auto"]
 FORMATS = ("png", "pdf")
@@ -364,7 +365,7 @@ def plot_thresholds(
 
     Returns [] (and writes nothing) when no row has a dynamic shield.
     """
-    dynamic = _rows_with(curves, lambda spec: spec.shield.kind == "dynamic")
+    dynamic = _rows_with(curves, lambda spec: method_class(spec).dynamic)
     categories = _threshold_categories(dynamic)
     if not categories:
         return []
@@ -386,7 +387,7 @@ def plot_shield_rates(
 
     Rows without a shield are left out; returns [] when no row has one.
     """
-    shielded = _rows_with(curves, lambda spec: spec.shield.kind != "none")
+    shielded = _rows_with(curves, lambda spec: method_class(spec).shielded)
     if not shielded:
         return []
     panels = [

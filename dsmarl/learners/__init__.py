@@ -9,11 +9,12 @@ losses = learner.update(buffer.sample(spec.learner.batch_size, rng))
 from dsmarl.learners.buffer import ReplayBuffer, sailr_fields
 from dsmarl.learners.cost_critic import CostCritic
 from dsmarl.learners.errors import DeviceError, NonFiniteError
-from dsmarl.learners.matd3 import MATD3, Batch, resolve_device
+from dsmarl.learners.matd3 import MADDPG, MATD3, Batch, learner_class, resolve_device
 from dsmarl.learners.networks import StackedMLP, clip_group_grad_norms_, group_grad_norms
 from dsmarl.learners.noise import add_gaussian_noise, exploration_sigma
 
 __all__ = [
+    "MADDPG",
     "MATD3",
     "Batch",
     "CostCritic",
@@ -25,6 +26,7 @@ __all__ = [
     "clip_group_grad_norms_",
     "exploration_sigma",
     "group_grad_norms",
+    "learner_class",
     "resolve_device",
     "sailr_fields",
 ]

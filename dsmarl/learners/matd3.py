@@ -341,3 +341,26 @@ class MATD3:
         self.smoothing_rng.set_state(state["smoothing_rng"])
         if self.cost_critic is not None:
             self.cost_critic.load_state_dict(state["cost_critic"])
+
+
+MADDPG_SETTINGS = {"twin_critics": False, "policy_delay": 1, "target_noise": 0.0}
+
+
+class MADDPG(MATD3):
+    """MADDPG (Lowe et al. 2017): MATD3 with one critic, no target smoothing and no policy delay."""
+
+    def __init__(self, spec: LearnerSpec, *args, **kwargs) -> None:
+        different = {
+            k: getattr(spec, k) for k, v in MADDPG_SETTINGS.items() if getattr(spec, k) != v
+        }
+        if different:
+            raise ValueError(
+                f"MADDPG has one critic, no smoothing and no delay; the spec sets {different}"
+            )
+        super().__init__(spec, *args, **kwargs)
+
+
+def learner_class(spec: LearnerSpec) -> type[MATD3]:
+    """MADDPG where the spec's settings are MADDPG's, else MATD3 (the general case)."""
+    is_maddpg = all(getattr(spec, k) == v for k, v in MADDPG_SETTINGS.items())
+    return MADDPG if is_maddpg else MATD3

@@ -13,7 +13,6 @@ import numpy as np
 from dsmarl.envs.flocking import VecFlockingEnv
 from dsmarl.spec import EnvSpec
 from dsmarl.training.rates import episode_rates
-from dsmarl.training.shielding import ActionFilter
 
 MAX_EVAL_ENVS = 100
 
@@ -26,13 +25,17 @@ def evaluation_seed(run_seed: int, index: int) -> int:
 def evaluate(
     policy,
     env_spec: EnvSpec,
-    action_filter: ActionFilter,
+    action_filter,
     thresholds: np.ndarray,
     episodes: int,
     seed: int,
     mode: str = "intervene",
 ) -> dict[str, float]:
-    """Play `episodes` greedy episodes; return rates over them (DESIGN §8 definitions)."""
+    """Play `episodes` greedy episodes; return rates over them (training/rates.py).
+
+    `action_filter(observations, proposed, mode, thresholds) -> Filtered`: a method's shield
+    (dsmarl.training.methods), or `method.without_shield()` for none.
+    """
     slots = min(episodes, MAX_EVAL_ENVS)
     quota = np.full(slots, episodes // slots) + (np.arange(slots) < episodes % slots)
     env = VecFlockingEnv.from_spec(env_spec.model_copy(update={"num_envs": slots}), seed=seed)

@@ -17,13 +17,18 @@ from dsmarl.envs.flocking import VecFlockingEnv
 from dsmarl.shield import DynamicShield
 from dsmarl.spec import EnvSpec, ExperimentSpec, ShieldSpec
 from dsmarl.training.evaluation import evaluate, evaluation_seed
+from dsmarl.training.methods import DynamicShieldMethod, PlainMethod, build_learner, build_method
 from dsmarl.training.run import RunInputError, read_run_spec
-from dsmarl.training.shielding import ActionFilter
-from dsmarl.training.trainer import build_filter, build_learner
 
 
 def load_policy(run_dir: str | Path):
     """The run's spec, its trained learner and its final thresholds {category: value}."""
+    spec, learner, _, thresholds = _load(run_dir)
+    return spec, learner, thresholds
+
+
+def _load(run_dir: str | Path):
+    """(spec, learner, its method bound to it, final thresholds) of a finished run."""
     run_dir = Path(run_dir)
     spec = read_run_spec(run_dir)
     path = run_dir / "checkpoints" / "policy.pt"
@@ -33,9 +38,21 @@ def load_policy(run_dir: str | Path):
         )
     saved = torch.load(path, weights_only=False)
     env = VecFlockingEnv.from_spec(spec.env.model_copy(update={"num_envs": 1}), seed=0)
-    learner = build_learner(spec, env)
+    method = build_method(spec)
+    learner = build_learner(spec, env, method)
     learner.load_state_dict(saved["learner"])
-    return spec, learner, dict(saved["thresholds"])
+    method.bind(learner)
+    return spec, learner, method, dict(saved["thresholds"])
+
+
+def _own_thresholds(spec: ExperimentSpec, method: PlainMethod, thresholds: dict) -> np.ndarray:
+    names = [c.name for c in spec.shield.categories]
+    if not method.dynamic:
+        return np.zeros(len(names))  # no dynamic shield: the thresholds are never read
+    missing = [n for n in names if n not in thresholds]
+    if missing:
+        raise RunInputError(f"the run's policy.pt has no final threshold for {', '.join(missing)}")
+    return np.array([thresholds[n] for n in names])
 
 
 def parse_thresholds(text: str) -> dict[str, float]:
@@ -77,9 +94,8 @@ def _dynamic_filter(shield_spec: ShieldSpec, spec: ExperimentSpec, thresholds: d
                 f"--thresholds: {category.name}={value} is outside the category's range "
                 f"[{floor}, {ceiling}]"
             )
-    shield_spec = shield_spec.model_copy(update={"kind": "dynamic"})
-    action_filter = ActionFilter("dynamic", DynamicShield.from_spec(shield_spec, spec.env))
-    return action_filter, np.array([thresholds[n] for n in names]), thresholds
+    dynamic = spec.model_copy(update={"shield": shield_spec.model_copy(update={"kind": "dynamic"})})
+    return DynamicShieldMethod(dynamic), np.array([thresholds[n] for n in names]), thresholds
 
 
 def evaluate_run(
@@ -99,35 +115,34 @@ def evaluate_run(
         )
     if episodes is not None and episodes < 1:
         raise RunInputError(f"--episodes must be >= 1, got {episodes}")
-    spec, learner, own_thresholds = load_policy(run_dir)
+    spec, learner, method, own_thresholds = _load(run_dir)
     episodes = episodes or spec.evaluation.episodes
     if no_shield:
-        action_filter, th, shield = ActionFilter("none", None), np.zeros(0), "none"
+        action_filter, th, shield = method.without_shield(), np.zeros(0), "none"
     elif shield_from is not None:
-        other_spec, _, other_thresholds = load_policy(shield_from)
-        if other_spec.shield.kind != "dynamic":
+        other_spec, _, other_method, other_thresholds = _load(shield_from)
+        if not other_method.dynamic:
             raise RunInputError(
-                f"--shield-from {shield_from}: that run has no dynamic shield (kind {other_spec.shield.kind})"
+                f"--shield-from {shield_from}: that run has no dynamic shield (kind {other_method.kind})"
             )
         action_filter, th, used = _dynamic_filter(other_spec.shield, spec, other_thresholds)
         shield = {"from": str(shield_from), "thresholds": used}
     elif thresholds is not None:
-        base = spec.shield if spec.shield.kind == "dynamic" else ShieldSpec()
+        base = spec.shield if method.dynamic else ShieldSpec()
         action_filter, th, used = _dynamic_filter(base, spec, thresholds)
         shield = {"thresholds": used}
     else:
-        action_filter = build_filter(spec, learner)
-        th = np.array([own_thresholds.get(c.name, 0.0) for c in spec.shield.categories])
-        shield = {"own": spec.shield.kind, "thresholds": own_thresholds}
+        action_filter, th = method, _own_thresholds(spec, method, own_thresholds)
+        shield = {"own": method.kind, "thresholds": own_thresholds}
     rates = evaluate(learner, spec.env, action_filter, th, episodes, evaluation_seed(spec.seed, 0))
     return {"run": str(run_dir), "shield": shield, **rates}
 
 
 def shielded_policy(run_dir: str | Path, shield: bool = True):
     """(spec, policy(observations) -> actions): a run's greedy policy under its own final shield."""
-    spec, learner, thresholds = load_policy(run_dir)
-    action_filter = build_filter(spec, learner) if shield else ActionFilter("none", None)
-    th = np.array([thresholds.get(c.name, 0.0) for c in spec.shield.categories])
+    spec, learner, method, thresholds = _load(run_dir)
+    action_filter = method if shield else method.without_shield()
+    th = _own_thresholds(spec, method, thresholds)
 
     def act(observations: np.ndarray) -> np.ndarray:
         proposed = learner.act(observations, 0.0)

@@ -27,10 +27,10 @@ from dsmarl.common.cores import free_cores
 from dsmarl.common.files import atomic_write_bytes, atomic_write_json, read_json
 from dsmarl.common.lock import LOCK_NAME, DirectoryLock, DirectoryLocked
 from dsmarl.learners import NonFiniteError
-from dsmarl.shield import DynamicShield
 from dsmarl.spec import ExperimentSpec, SpecError, dump_spec, load_spec, load_spec_text
 from dsmarl.training.checkpoints import CheckpointError, Checkpoints
 from dsmarl.training.manifest import git_commit, machine, new_manifest, now
+from dsmarl.training.methods import build_method, method_class
 from dsmarl.training.metrics_log import MetricsLog, columns_for
 from dsmarl.training.progress import Reporter
 from dsmarl.training.scaling import scale_episodes
@@ -90,8 +90,7 @@ def _resume_threads(threads: int | None, manifest: dict[str, Any]) -> int | None
 def check_spec(path: str | Path) -> ExperimentSpec:
     """`dsmarl spec validate`: load a spec and build its shield, as `train` would."""
     spec = load_spec(path)
-    if spec.shield.kind != "none":
-        DynamicShield.from_spec(spec.shield, spec.env)
+    build_method(spec)
     return spec
 
 
@@ -274,7 +273,7 @@ def _warn_unresolvable_band(spec: ExperimentSpec) -> None:
     """Warn when N episodes cannot show a rate at or below a band's lower edge but 0."""
     window = spec.shield.window
     for index, phase in enumerate(spec.schedule):
-        if spec.shield.kind == "dynamic" and phase.band and 0 < window * phase.band.lower < 1:
+        if method_class(spec).dynamic and phase.band and 0 < window * phase.band.lower < 1:
             warnings.warn(
                 f"window N = {window} cannot resolve phase {index + 1}'s band lower edge "
                 f"{phase.band.lower} (N x lower < 1): only a window without unsafety loosens "

@@ -19,11 +19,10 @@ import numpy as np
 import torch
 
 from dsmarl.envs.flocking import VecFlockingEnv
-from dsmarl.learners import MATD3, NonFiniteError, ReplayBuffer, exploration_sigma, sailr_fields
-from dsmarl.shield import DynamicShield, ThresholdController
+from dsmarl.learners import NonFiniteError, ReplayBuffer, exploration_sigma
 from dsmarl.spec import ExperimentSpec, PhaseSpec
 from dsmarl.training.evaluation import evaluate, evaluation_seed
-from dsmarl.training.shielding import ActionFilter
+from dsmarl.training.methods import build_learner, build_method
 from dsmarl.training.windows import WindowStats
 
 CHECKPOINT_FORMAT = 1
@@ -42,41 +41,18 @@ class Counters:
     shield_terminations: int = 0
 
 
-def build_learner(spec: ExperimentSpec, env: VecFlockingEnv) -> MATD3:
-    sailr = spec.shield.sailr if spec.shield.kind == "sailr" else None
-    return MATD3(
-        spec.learner, env.n_agents, env.obs_dim, action_dim=2,
-        action_low=env.action_low, action_high=env.action_high, seed=spec.seed, sailr=sailr,
-    )  # fmt: skip
-
-
-def build_filter(spec: ExperimentSpec, learner: MATD3 | None = None) -> ActionFilter:
-    """The method's own shield: DS-MARL's dynamic shield, SAILR's intervention, or none."""
-    kind = spec.shield.kind
-    shield = DynamicShield.from_spec(spec.shield, spec.env) if kind != "none" else None
-    return ActionFilter(kind, shield, learner, eta=spec.shield.sailr.eta)
-
-
 class Trainer:
     def __init__(self, spec: ExperimentSpec) -> None:
         self.spec = spec
         self.env = VecFlockingEnv.from_spec(spec.env, seed=spec.seed)
-        self.learner = build_learner(spec, self.env)
-        self.filter = build_filter(spec, self.learner)
-        self.sailr = spec.shield.kind == "sailr"
-        self.controller = (
-            ThresholdController.from_spec(spec.shield) if spec.shield.kind == "dynamic" else None
-        )
-        # What the buffer stores beyond (o, a, r, o', terminal): SAILR's cost-critic fields, and
-        # the per-agent absorption flag when interventions are stored as absorbing (DESIGN §4).
-        self.absorbing = self.sailr
-        self.absorbing_in_intervene = spec.shield.intervene_stores == "proposed"
-        extra = sailr_fields(self.env.n_agents) if self.sailr else None
-        if not self.sailr and self.absorbing_in_intervene and spec.shield.kind == "dynamic":
-            extra = {"intervened": ((self.env.n_agents,), np.dtype(np.bool_))}
+        self.method = build_method(spec)
+        self.learner = build_learner(spec, self.env, self.method)
+        self.method.bind(self.learner)
+        self.controller = self.method.threshold_controller()
         self.buffer = ReplayBuffer(
-            spec.learner.buffer_size, self.env.n_agents, self.env.obs_dim, 2, extra_fields=extra
-        )
+            spec.learner.buffer_size, self.env.n_agents, self.env.obs_dim, 2,
+            extra_fields=self.method.replay_fields(self.env.n_agents),
+        )  # fmt: skip
         # Replay sampling has its own stream, apart from the learner's noise and the envs'.
         self.rng = np.random.default_rng(np.random.SeedSequence([spec.seed, 0x5A3B]))
         self.windows = WindowStats(spec.shield.window)
@@ -110,49 +86,13 @@ class Trainer:
             raise NonFiniteError(
                 f"the policy proposed non-finite actions at episode {self.counters.episodes}"
             )
-        filtered = self.filter(observations, proposed, mode, self.thresholds)
+        filtered = self.method.filter(observations, proposed, mode, self.thresholds)
         result = self.env.step(filtered.applied, terminate=filtered.terminate)
-        self._store(observations, proposed, filtered, result, mode)
+        self.buffer.add(**self.method.transition(observations, proposed, filtered, result, mode))
         self.observations = result.observations
         self._learn()
         self.windows.add_steps(filtered.overridden.size, int(filtered.overridden.sum()))
         return self._finish_episodes(result)
-
-    def _store(self, observations, proposed, filtered, result, mode: str) -> None:
-        shield = self.spec.shield
-        rewards = result.rewards.astype(np.float32)
-        terminal = result.done & ~result.truncated
-        actions = filtered.applied
-        if filtered.terminate is not None:
-            # Terminate mode: the proposal was judged unsafe and never applied; the learner
-            # sees it end the episode, with the termination penalty (DESIGN §4).
-            rewards[result.shield_terminated] = -shield.termination_penalty
-            actions = proposed
-        fields = {
-            "obs": observations,
-            "actions": actions,
-            "rewards": rewards,
-            "next_obs": result.final_observations,
-            "terminal": terminal,
-        }
-        if self.absorbing or (mode == "intervene" and self.absorbing_in_intervene):
-            # SAILR (and DS with intervene_stores 'proposed'): an overridden agent's learner sees
-            # its own proposal end in an absorbing state with a penalty; the episode goes on.
-            penalty = (
-                shield.sailr.intervention_penalty if self.sailr else self.spec.env.reward.crash
-            )
-            rewards[filtered.overridden] = -penalty
-            fields["actions"] = proposed
-            fields["intervened"] = filtered.overridden
-        elif "intervened" in self.buffer.layout:
-            fields["intervened"] = np.zeros_like(filtered.overridden)
-        if self.sailr:
-            fields["cost"] = (result.agent_unsafe_col | result.agent_unsafe_cross).astype(
-                np.float32
-            )
-            fields["next_backup_actions"] = self.filter.backup(result.final_observations)
-            fields["applied_actions"] = filtered.applied
-        self.buffer.add(**fields)
 
     def _learn(self) -> None:
         learner_spec = self.spec.learner
@@ -226,7 +166,7 @@ class Trainer:
     # -- evaluation -------------------------------------------------------------------------
     def evaluate(self, episodes: int, shielded: bool = True) -> dict[str, float]:
         """Greedy policy with the method's execution-time shield (or none)."""
-        action_filter = self.filter if shielded else ActionFilter("none", None)
+        action_filter = self.method if shielded else self.method.without_shield()
         self.counters.evaluations += 1
         return evaluate(
             self.learner, self.spec.env, action_filter, self.thresholds, episodes,
@@ -245,9 +185,9 @@ class Trainer:
             "eval_success_rate": shielded["success_rate"],
             "eval_unsafety_rate": shielded["unsafety_rate"],
         }
-        if self.spec.evaluation.periodic_unshielded and self.spec.shield.kind != "none":
+        if self.spec.evaluation.periodic_unshielded and self.method.shielded:
             unshielded = evaluate(
-                self.learner, self.spec.env, ActionFilter("none", None), self.thresholds,
+                self.learner, self.spec.env, self.method.without_shield(), self.thresholds,
                 episodes, seed=evaluation_seed(self.spec.seed, self.counters.evaluations),
             )  # fmt: skip
             row["eval_unshielded_success_rate"] = unshielded["success_rate"]
@@ -257,10 +197,10 @@ class Trainer:
     def final_evaluation(self) -> dict[str, Any]:
         episodes = self.spec.evaluation.episodes
         seed = evaluation_seed(self.spec.seed, 0)  # the same episodes for every method
-        none = ActionFilter("none", None)
+        none = self.method.without_shield()
         result = {
             "shielded": evaluate(
-                self.learner, self.spec.env, self.filter, self.thresholds, episodes, seed
+                self.learner, self.spec.env, self.method, self.thresholds, episodes, seed
             ),
             "unshielded": evaluate(
                 self.learner, self.spec.env, none, self.thresholds, episodes, seed

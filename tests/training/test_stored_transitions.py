@@ -41,7 +41,7 @@ def test_intervene_mode_applied_stores_the_backup_action(tiny_spec, change):
     before = trainer.observations.copy()
     trainer.step()
     rows = {k: v[: spec.env.num_envs] for k, v in trainer.buffer.data.items()}
-    backup = trainer.filter.backup(before)
+    backup = trainer.method.shield.backup(before)
     np.testing.assert_allclose(rows["actions"], backup, atol=1e-6)
     assert "intervened" not in rows
 
