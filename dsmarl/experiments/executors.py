@@ -21,8 +21,7 @@ from pathlib import Path
 from dsmarl.common.files import atomic_write_bytes
 from dsmarl.experiments.expand import RunRequest
 from dsmarl.training import run_status, train
-
-SMALL_FILES = ("spec.yaml", "manifest.json", "metrics.csv", "eval.json", "checkpoints/policy.pt")
+from dsmarl.training.run_dir import SMALL_FILES
 
 
 @dataclass(frozen=True)

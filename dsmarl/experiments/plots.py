@@ -15,7 +15,6 @@ within its own span only, so the mean at the end may rest on fewer seeds.
 
 from __future__ import annotations
 
-import csv
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -31,8 +30,9 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.ticker import FuncFormatter
 
-from dsmarl.spec import ExperimentSpec, load_spec
+from dsmarl.spec import ExperimentSpec
 from dsmarl.training.methods import method_class
+from dsmarl.training.run_dir import RunDir
 
 Boundary = float | Sequence[float] | None | Literal["auto"]
 FORMATS = ("png", "pdf")
@@ -71,11 +71,7 @@ DPI = 150
 
 def read_metrics(run_dir: str | Path) -> dict[str, np.ndarray]:
     """metrics.csv as float columns (blank -> NaN; text columns are left out); {} if absent."""
-    path = Path(run_dir) / "metrics.csv"
-    if not path.exists():
-        return {}
-    with open(path, newline="") as file:
-        rows = list(csv.DictReader(file))
+    rows = RunDir(run_dir).metric_rows()
     if not rows:
         return {}
     columns: dict[str, np.ndarray] = {}
@@ -88,11 +84,7 @@ def read_metrics(run_dir: str | Path) -> dict[str, np.ndarray]:
 
 
 def read_spec(run_dir: str | Path) -> ExperimentSpec | None:
-    path = Path(run_dir) / "spec.yaml"
-    try:
-        return load_spec(path) if path.exists() else None
-    except Exception:  # a broken spec must not stop the other curves
-        return None
+    return RunDir(run_dir).spec_or_none()  # a broken spec must not stop the other curves
 
 
 def figure_boundaries(curves: Mapping[str, Sequence[Path]]) -> list[float]:

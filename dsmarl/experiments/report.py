@@ -45,6 +45,7 @@ from dsmarl.experiments.report_model import (
     SeedRun,
 )
 from dsmarl.experiments.stats import bootstrap_ci, claim_verdict
+from dsmarl.training.run_dir import RunDir
 
 __all__ = [
     "COLUMN_TITLES",
@@ -70,17 +71,13 @@ __all__ = [
 
 def _read_run(path: Path) -> tuple[SeedRun, dict[str, Any] | None]:
     """Read a run directory's eval.json; a missing, failed or unfinished run is not an error."""
-    path = Path(path)
-    seed = None
-    manifest_path = path / "manifest.json"
-    manifest: dict[str, Any] = {}
-    if manifest_path.exists():
-        try:
-            manifest = read_json(manifest_path)
-            seed = manifest.get("seed")
-        except (OSError, ValueError) as error:
-            return SeedRun(None, str(path), "missing", f"unreadable manifest.json: {error}"), None
-    if not path.is_dir():
+    run_dir = RunDir(path)
+    try:
+        manifest = run_dir.manifest() or {}
+    except (OSError, ValueError) as error:
+        return SeedRun(None, str(path), "missing", f"unreadable manifest.json: {error}"), None
+    seed = manifest.get("seed")
+    if not run_dir.path.is_dir():
         return SeedRun(None, str(path), "missing", "no run directory"), None
     status = manifest.get("status")
     if status not in (None, "finished"):
@@ -88,11 +85,10 @@ def _read_run(path: Path) -> tuple[SeedRun, dict[str, Any] | None]:
         if manifest.get("error"):
             reason += f": {str(manifest['error']).splitlines()[0]}"
         return SeedRun(seed, str(path), "missing", reason), None
-    eval_path = path / "eval.json"
-    if not eval_path.exists():
+    if not run_dir.eval_file.exists():
         return SeedRun(seed, str(path), "missing", "no eval.json (run unfinished?)"), None
     try:
-        result = read_json(eval_path)
+        result = run_dir.evaluation()
     except (OSError, ValueError) as error:
         return SeedRun(seed, str(path), "missing", f"unreadable eval.json: {error}"), None
     run = SeedRun(

@@ -23,6 +23,7 @@ from dsmarl.common.lock import DirectoryLock, DirectoryLocked
 from dsmarl.experiments.executors import Outcome, default_threads, pending, run_local, run_ray
 from dsmarl.experiments.expand import RunRequest, budget_dir, expand, slug
 from dsmarl.experiments.recipe import RecipeSpec, load_recipe
+from dsmarl.training.run_dir import RunDir
 
 TARGETS = ("table1", "fig3", "fig4", "fig5")
 REPO_ROOT = Path(__file__).resolve().parents[2]
@@ -124,7 +125,7 @@ def _seconds_per_episode(requests: list[RunRequest]) -> tuple[float, str]:
     seconds = episodes = 0.0
     for request in requests:
         try:
-            manifest = read_json(request.run_dir / "manifest.json")
+            manifest = RunDir(request.run_dir).manifest() or {}
         except (OSError, ValueError):
             continue
         if manifest.get("status") == "finished" and manifest.get("threads", {}).get("torch") == 1:
@@ -217,7 +218,7 @@ def execution_shield_results(
             policy, shield = runs.get((extra.policy, seed)), runs.get((extra.shield, seed))
             if policy is None or shield is None:
                 continue
-            if not ((policy / "eval.json").exists() and (shield / "eval.json").exists()):
+            if not (RunDir(policy).eval_file.exists() and RunDir(shield).eval_file.exists()):
                 results[extra.label].append(None)  # a failed run: reported as missing
                 continue
             cache = budget_root / "execution-shield" / f"{slug(extra.label)}-s{seed}.json"
@@ -259,7 +260,7 @@ def write_figures(recipe: RecipeSpec, requests: list[RunRequest], out_dir: Path)
 
     runs: dict[str, list[Path]] = {}
     for request in requests:
-        if (request.run_dir / "metrics.csv").exists():
+        if RunDir(request.run_dir).metrics_file.exists():
             runs.setdefault(request.label, []).append(request.run_dir)
     figures: list[Path] = []
     for figure in recipe.figures:
@@ -310,11 +311,10 @@ def _relative(path: Path, start: Path) -> str:
 
 
 def _seed_of(run_dir: Path) -> int:
-    return (
-        int(read_json(run_dir / "manifest.json")["seed"])
-        if (run_dir / "manifest.json").exists()
-        else int(str(run_dir).rsplit("-s", 1)[-1])
-    )
+    seed = RunDir(run_dir).seed()
+    if seed is None:
+        raise ValueError(f"{run_dir}: no manifest.json and no -sSEED in its name")
+    return seed
 
 
 class RunOverview:
@@ -332,9 +332,10 @@ class RunOverview:
         for column in ("row", "seed", "status", "windows"):
             table.add_column(column)
         for request in self.requests:
-            status = _status(request.run_dir)
+            run = RunDir(request.run_dir)
+            status = run.status() or "queued"
             total = request.spec.total_episodes // request.spec.shield.window
-            done = _rows(request.run_dir)
+            done = run.windows_written()
             colour = {"finished": "green", "failed": "red", "running": "yellow"}.get(status, "dim")
             table.add_row(
                 request.label, str(request.seed), f"[{colour}]{status}[/]", f"{done}/{total}"
@@ -356,18 +357,3 @@ class RunOverview:
         self.thread.join()
         self.live.update(self._table())
         self.live.__exit__(*exc)
-
-
-def _status(run_dir: Path) -> str:
-    try:
-        return read_json(run_dir / "manifest.json")["status"]
-    except (OSError, ValueError, KeyError):
-        return "queued"
-
-
-def _rows(run_dir: Path) -> int:
-    try:
-        with open(run_dir / "metrics.csv") as file:
-            return max(sum(1 for _ in file) - 1, 0)
-    except OSError:
-        return 0

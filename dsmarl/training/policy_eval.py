@@ -19,6 +19,7 @@ from dsmarl.spec import EnvSpec, ExperimentSpec, ShieldSpec
 from dsmarl.training.evaluation import evaluate, evaluation_seed
 from dsmarl.training.methods import DynamicShieldMethod, PlainMethod, build_learner, build_method
 from dsmarl.training.run import RunInputError, read_run_spec
+from dsmarl.training.run_dir import RunDir
 
 
 def load_policy(run_dir: str | Path):
@@ -29,9 +30,9 @@ def load_policy(run_dir: str | Path):
 
 def _load(run_dir: str | Path):
     """(spec, learner, its method bound to it, final thresholds) of a finished run."""
-    run_dir = Path(run_dir)
+    run = RunDir(run_dir)
     spec = read_run_spec(run_dir)
-    path = run_dir / "checkpoints" / "policy.pt"
+    path = run.policy_file
     if not path.exists():
         raise RunInputError(
             f"{run_dir} has no trained policy yet ({path} is missing); finish or resume the run first"

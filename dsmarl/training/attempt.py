@@ -1,0 +1,151 @@
+"""One attempt at a run: from the start (or the last checkpoint) to the end, and its manifest.
+
+A run may take several attempts (killed, resumed); each appends an entry to the manifest with
+where it started, its threads, commit and machine, and the run's wall time adds up over them.
+"""
+
+from __future__ import annotations
+
+import io
+import time
+import warnings
+from typing import Any
+
+import numba
+import torch
+
+from dsmarl import __version__
+from dsmarl.learners import NonFiniteError
+from dsmarl.training.manifest import git_commit, machine, new_manifest, now
+from dsmarl.training.metrics_log import MetricsLog, columns_for
+from dsmarl.training.progress import Reporter
+from dsmarl.training.run_dir import RunDir
+from dsmarl.training.trainer import Trainer
+
+
+class RunFailed(RuntimeError):
+    """The run started and failed (exit code 1); the manifest says why."""
+
+
+class Attempt:
+    def __init__(self, trainer: Trainer, run: RunDir, spec_text: str, threads: int) -> None:
+        self.trainer, self.run, self.spec = trainer, run, trainer.spec
+        existing = run.manifest()
+        self.manifest = existing or new_manifest(
+            spec_text, self.spec.seed, threads, self.spec.learner.device
+        )
+        self.wall_before = float(self.manifest.get("wall_time_s", 0.0))
+        self.started = time.perf_counter()
+        used = {"torch": threads, "numba": numba.get_num_threads()}
+        self.manifest.update(status="running", error=None, threads=used)
+        self.manifest["attempts"].append({
+            "started": now(), "from_episode": trainer.counters.episodes, "threads": used,
+            "git_commit": git_commit(), "dsmarl": __version__, "machine": machine(),
+        })  # fmt: skip
+        run.write_manifest(self.manifest)
+
+    def wall_time(self) -> float:
+        return self.wall_before + time.perf_counter() - self.started
+
+    def fail(self, message: str) -> None:
+        self.manifest.update(status="failed", error=message, wall_time_s=self.wall_time())
+        self.run.write_manifest(self.manifest)
+
+    def run_to_the_end(self, reporter: Reporter) -> dict[str, Any]:
+        """Train the remaining windows, evaluate, write eval.json and policy.pt; return eval.json."""
+        trainer, spec = self.trainer, self.spec
+        metrics = MetricsLog(
+            self.run.metrics_file, columns_for([c.name for c in spec.shield.categories])
+        )
+        metrics.start(keep_rows=trainer.counters.windows)
+        writer = _tensorboard(spec, self.run)
+        reporter.start(spec.name, trainer.total_episodes, trainer.counters.episodes)
+        try:
+            self._windows(metrics, reporter, writer)
+            self.run.checkpoints.save(trainer.state_dict())
+            result = self._finish()
+        except NonFiniteError as error:
+            self.fail(f"non-finite values: {error}")
+            raise RunFailed(
+                f"{spec.name}: {error}; the last good checkpoint is kept in {self.run.checkpoints.latest}"
+            ) from None
+        except BaseException as error:
+            self.fail(f"{type(error).__name__}: {error}")
+            raise
+        finally:
+            reporter.stop()
+            if writer is not None:
+                writer.close()
+        self.manifest.update(status="finished", finished=now(), wall_time_s=self.wall_time())
+        self.run.write_manifest(self.manifest)
+        if not spec.logging.keep_final_checkpoint:
+            # Only after the manifest says finished: until then a killed run resumes from it.
+            self.run.checkpoints.remove()
+        return result
+
+    def _windows(self, metrics: MetricsLog, reporter: Reporter, writer) -> None:
+        trainer, spec = self.trainer, self.spec
+        every_eval = spec.evaluation.every_windows
+        every_checkpoint = spec.logging.checkpoint_every_windows
+        steps = 0
+        while not trainer.finished:
+            rows = trainer.step()
+            steps += 1
+            if not rows:
+                if steps % 64 == 0:
+                    reporter.advance(trainer.counters.episodes)
+                continue
+            checkpoint = False
+            for row in rows:
+                if every_eval and row["window"] % every_eval == 0:
+                    row.update(trainer.periodic_evaluation(spec.evaluation.periodic_episodes))
+                row["wall_time_s"] = self.wall_time()
+                checkpoint |= row["window"] % every_checkpoint == 0
+                reporter.window(row)
+                if writer is not None:
+                    for key, value in row.items():
+                        if isinstance(value, float | int) and key not in ("window", "episodes"):
+                            writer.add_scalar(key, value, row["episodes"])
+            metrics.append(rows)
+            if checkpoint:
+                self.run.checkpoints.save(trainer.state_dict())
+
+    def _finish(self) -> dict[str, Any]:
+        trainer = self.trainer
+        result = trainer.final_evaluation()
+        counters = trainer.counters
+        episodes = max(counters.episodes, 1)
+        result["training"] = {
+            "episodes": counters.episodes,
+            "total_unsafety_rate": counters.unsafe_episodes / episodes,
+            "total_success_rate": counters.success_episodes / episodes,
+            "shield_termination_rate": counters.shield_terminations / episodes,
+            "env_steps": counters.transitions,
+            "update_rounds": counters.update_rounds,
+        }
+        if trainer.controller is not None:
+            names = trainer.controller.names
+            result["threshold_history"] = [
+                {"episodes": episode, **dict(zip(names, map(float, values), strict=True))}
+                for episode, values in trainer.controller.history
+            ]
+        policy = io.BytesIO()
+        torch.save(
+            {"learner": trainer.learner.state_dict(), "thresholds": result["thresholds"]}, policy
+        )
+        self.run.write_policy(policy.getvalue())
+        self.run.write_evaluation(result)
+        return result
+
+
+def _tensorboard(spec, run: RunDir):
+    if not spec.logging.tensorboard:
+        return None
+    try:
+        from torch.utils.tensorboard import SummaryWriter
+    except ImportError:
+        warnings.warn(
+            "logging.tensorboard is set but tensorboard is not installed; skipping", stacklevel=2
+        )
+        return None
+    return SummaryWriter(log_dir=str(run.path / "tensorboard"))

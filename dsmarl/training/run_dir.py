@@ -1,0 +1,120 @@
+"""The run directory: its files, their readers and their (atomic) writers, its lock.
+
+    RUN/spec.yaml               the resolved spec (every default filled in)
+    RUN/manifest.json           status running / finished / failed, versions, seed, threads,
+                                machine, timings, one entry per attempt (start or resume)
+    RUN/metrics.csv             one row per window of N finished training episodes
+    RUN/eval.json               the final evaluation, shielded and unshielded, training totals,
+                                the final thresholds and their history
+    RUN/checkpoints/latest.pt   everything needed to continue exactly (replay buffer included);
+    RUN/checkpoints/previous.pt the one before it, in case latest.pt is damaged
+    RUN/checkpoints/policy.pt   the trained learner, for eval, render and the report
+    RUN/.lock                   held by the one process that writes the directory
+
+Every file is replaced atomically, so a run killed at any instant leaves a directory that
+`--resume` continues to the same numbers as an uninterrupted run (docs/design.md, "Runs").
+Readers (eval, report, plot) never write here and need no lock.
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+from typing import Any
+
+from dsmarl.common.files import atomic_write_bytes, atomic_write_json, read_json
+from dsmarl.common.lock import LOCK_NAME, DirectoryLock
+from dsmarl.spec import ExperimentSpec, load_spec
+from dsmarl.training.checkpoints import Checkpoints
+
+# What a finished run keeps (and what a repository commits): tens to hundreds of KB.
+SMALL_FILES = ("spec.yaml", "manifest.json", "metrics.csv", "eval.json", "checkpoints/policy.pt")
+
+
+class RunDir:
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self.spec_file = self.path / "spec.yaml"
+        self.manifest_file = self.path / "manifest.json"
+        self.metrics_file = self.path / "metrics.csv"
+        self.eval_file = self.path / "eval.json"
+        self.policy_file = self.path / "checkpoints" / "policy.pt"
+        self.checkpoints = Checkpoints(self.path / "checkpoints")
+
+    def __str__(self) -> str:
+        return str(self.path)
+
+    # -- reading ----------------------------------------------------------------------------
+    def is_run(self) -> bool:
+        return self.spec_file.exists()
+
+    def holds_only_leftovers(self) -> bool:
+        """Nothing but what a start killed before writing spec.yaml leaves (lock, no checkpoint)."""
+        for entry in self.path.iterdir():
+            empty = entry.name == "checkpoints" and entry.is_dir() and not any(entry.iterdir())
+            if entry.name != LOCK_NAME and not empty:
+                return False
+        return True
+
+    def spec(self) -> ExperimentSpec:
+        return load_spec(self.spec_file)
+
+    def spec_or_none(self) -> ExperimentSpec | None:
+        """The spec, or None where it is missing or unreadable (a plot goes on without it)."""
+        try:
+            return self.spec() if self.is_run() else None
+        except Exception:
+            return None
+
+    def manifest(self) -> dict[str, Any] | None:
+        return read_json(self.manifest_file) if self.manifest_file.exists() else None
+
+    def status(self) -> str | None:
+        """running, finished or failed; None before the first start."""
+        try:
+            manifest = self.manifest()
+        except (OSError, ValueError):
+            return None
+        return None if manifest is None else manifest.get("status")
+
+    def seed(self) -> int | None:
+        try:
+            manifest = self.manifest()
+        except (OSError, ValueError):
+            manifest = None
+        if manifest is not None and "seed" in manifest:
+            return int(manifest["seed"])
+        stem = self.path.name.rsplit("-s", 1)
+        return int(stem[1]) if len(stem) == 2 and stem[1].isdigit() else None
+
+    def evaluation(self) -> dict[str, Any]:
+        return read_json(self.eval_file)
+
+    def windows_written(self) -> int:
+        try:
+            with open(self.metrics_file) as file:
+                return max(sum(1 for _ in file) - 1, 0)
+        except OSError:
+            return 0
+
+    def metric_rows(self) -> list[dict[str, str]]:
+        if not self.metrics_file.exists():
+            return []
+        with open(self.metrics_file, newline="") as file:
+            return list(csv.DictReader(file))
+
+    # -- writing (by the process holding the lock) ------------------------------------------
+    def lock(self) -> DirectoryLock:
+        return DirectoryLock(self.path, "run directory")
+
+    def write_spec(self, text: str) -> None:
+        atomic_write_bytes(self.spec_file, text.encode())
+
+    def write_manifest(self, manifest: dict[str, Any]) -> None:
+        atomic_write_json(self.manifest_file, manifest)
+
+    def write_evaluation(self, result: dict[str, Any]) -> None:
+        atomic_write_json(self.eval_file, result)
+
+    def write_policy(self, payload: bytes) -> None:
+        atomic_write_bytes(self.policy_file, payload)
