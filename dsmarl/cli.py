@@ -361,7 +361,7 @@ def render(
     out: Annotated[Path, typer.Option(help="GIF file to write.")] = Path("flocking.gif"),
 ) -> None:
     """Write a GIF of one environment: a trained policy (with its shield) or a built-in one."""
-    from dsmarl.training.policy_eval import render_run
+    from dsmarl.training.trained_policy import render_run
 
     written = render_run(
         out, run_dir, policy=policy, episodes=episodes, seed=seed, shield=not no_shield

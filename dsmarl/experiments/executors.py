@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from dsmarl.common.files import atomic_write_bytes
-from dsmarl.experiments.expand import RunRequest
+from dsmarl.experiments.run_requests import RunRequest
 from dsmarl.training import run_status, train
 from dsmarl.training.run_dir import SMALL_FILES
 

@@ -195,3 +195,21 @@ def load_recipe(path: str | Path) -> RecipeSpec:
 
 def spec_path(recipe_path: str | Path, row: RowSpec) -> Path:
     return Path(recipe_path).resolve().parent / row.spec
+
+
+TARGETS = ("table1", "fig3", "fig4", "fig5")
+REPO_ROOT = Path(__file__).resolve().parents[2]
+
+
+def find_recipe(target: str) -> Path:
+    """A recipe by name (table1, fig3...) from ./reproduce or dsmarl's own, or a path."""
+    candidate = Path(target)
+    if candidate.suffix in (".yaml", ".yml"):
+        return candidate
+    for root in (Path.cwd(), REPO_ROOT):
+        path = root / "reproduce" / f"{target}.yaml"
+        if path.exists():
+            return path
+    raise FileNotFoundError(
+        f"no recipe {target!r}: expected reproduce/{target}.yaml or a path to a recipe"
+    )

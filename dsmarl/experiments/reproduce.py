@@ -11,36 +11,17 @@ import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from threading import Event, Thread
 
 from rich.console import Console
-from rich.live import Live
-from rich.table import Table
 
 from dsmarl.common.cores import free_cores
 from dsmarl.common.files import atomic_write_json, read_json
 from dsmarl.common.lock import DirectoryLock, DirectoryLocked
 from dsmarl.experiments.executors import Outcome, default_threads, pending, run_local, run_ray
-from dsmarl.experiments.expand import RunRequest, budget_dir, expand, slug
-from dsmarl.experiments.recipe import RecipeSpec, load_recipe
+from dsmarl.experiments.overview import RunOverview
+from dsmarl.experiments.recipe import TARGETS, RecipeSpec, find_recipe, load_recipe
+from dsmarl.experiments.run_requests import RunRequest, budget_dir, expand, slug
 from dsmarl.training.run_dir import RunDir
-
-TARGETS = ("table1", "fig3", "fig4", "fig5")
-REPO_ROOT = Path(__file__).resolve().parents[2]
-
-
-def find_recipe(target: str) -> Path:
-    """A recipe by name (table1, fig3...) from ./reproduce or dsmarl's own, or a path."""
-    candidate = Path(target)
-    if candidate.suffix in (".yaml", ".yml"):
-        return candidate
-    for root in (Path.cwd(), REPO_ROOT):
-        path = root / "reproduce" / f"{target}.yaml"
-        if path.exists():
-            return path
-    raise FileNotFoundError(
-        f"no recipe {target!r}: expected reproduce/{target}.yaml or a path to a recipe"
-    )
 
 
 @dataclass
@@ -315,45 +296,3 @@ def _seed_of(run_dir: Path) -> int:
     if seed is None:
         raise ValueError(f"{run_dir}: no manifest.json and no -sSEED in its name")
     return seed
-
-
-class RunOverview:
-    """A live table of every run's status and progress, read from the run directories."""
-
-    def __init__(self, requests: list[RunRequest], console: Console, interval: float = 1.0) -> None:
-        self.requests = requests
-        self.console = console
-        self.interval = interval
-        self.stop = Event()
-        self.live = Live(self._table(), console=console, refresh_per_second=2, transient=True)
-
-    def _table(self) -> Table:
-        table = Table(title="runs", title_justify="left", show_edge=False)
-        for column in ("row", "seed", "status", "windows"):
-            table.add_column(column)
-        for request in self.requests:
-            run = RunDir(request.run_dir)
-            status = run.status() or "queued"
-            total = request.spec.total_episodes // request.spec.shield.window
-            done = run.windows_written()
-            colour = {"finished": "green", "failed": "red", "running": "yellow"}.get(status, "dim")
-            table.add_row(
-                request.label, str(request.seed), f"[{colour}]{status}[/]", f"{done}/{total}"
-            )
-        return table
-
-    def _poll(self) -> None:
-        while not self.stop.wait(self.interval):
-            self.live.update(self._table())
-
-    def __enter__(self) -> RunOverview:
-        self.live.__enter__()
-        self.thread = Thread(target=self._poll, daemon=True)
-        self.thread.start()
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.stop.set()
-        self.thread.join()
-        self.live.update(self._table())
-        self.live.__exit__(*exc)

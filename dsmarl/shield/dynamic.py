@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from dsmarl.shield import fused
+from dsmarl.shield import builtin_verdicts
 from dsmarl.shield.backup import repulsive_field, repulsive_where
 from dsmarl.shield.context import ShieldContext
 from dsmarl.shield.metrics import agent_clearance_metric, obstacle_clearance_metric
@@ -92,8 +92,8 @@ class DynamicShield:
         )  # fmt: skip
         # the verdict kernel's arguments after (obs, act, th), by mode
         verdicts = {
-            "terminate": (col, cross, fused.MODE_TERMINATE, *fixed),
-            "intervene": (col, cross, fused.MODE_INTERVENE, *fixed),
+            "terminate": (col, cross, builtin_verdicts.MODE_TERMINATE, *fixed),
+            "intervene": (col, cross, builtin_verdicts.MODE_INTERVENE, *fixed),
         }
         b = self.backup_spec
         backup = (
@@ -140,7 +140,7 @@ class DynamicShield:
         """Judge the proposals `actions` (B, n, 2) at `thresholds` (C,) in `mode`.
 
         with_values: also return the metrics I_m in `decision.values` (the verdicts never need
-        them all: the built-in kernels skip most of I_cross, see `dsmarl.shield.fused`).
+        them all: the built-in kernels skip most of I_cross, see `dsmarl.shield.builtin_verdicts`).
         """
         count = len(self.names)
         if mode == "none":
@@ -179,7 +179,7 @@ class DynamicShield:
     ) -> ShieldDecision:
         verdicts, backup = self._fused_args  # type: ignore[misc]
         # One thread: a prange over chunks of environments ran no faster on two threads here.
-        unsafe, overridden, terminate, applied, any_override = fused.builtin_verdicts(
+        unsafe, overridden, terminate, applied, any_override = builtin_verdicts.builtin_verdicts(
             obs, act, th, *verdicts[mode]
         )
         if mode == "terminate":

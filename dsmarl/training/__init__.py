@@ -5,7 +5,6 @@ result = train(spec, "runs/ds-maddpg-s1")          # eval.json's content
 evaluate_run("runs/maddpg-s1", shield_from="runs/ds-maddpg-s1")
 """
 
-from dsmarl.training.policy_eval import evaluate_run, load_policy, parse_thresholds
 from dsmarl.training.progress import LogReporter, Reporter, RichReporter
 from dsmarl.training.run import (
     RunFailed,
@@ -16,6 +15,7 @@ from dsmarl.training.run import (
     run_status,
     train,
 )
+from dsmarl.training.trained_policy import evaluate_run, load_policy, parse_thresholds
 from dsmarl.training.trainer import Trainer
 
 __all__ = [

@@ -21,7 +21,7 @@ import torch
 from dsmarl.envs.flocking import VecFlockingEnv
 from dsmarl.learners import NonFiniteError, ReplayBuffer, exploration_sigma
 from dsmarl.spec import ExperimentSpec, PhaseSpec
-from dsmarl.training.evaluation import evaluate, evaluation_seed
+from dsmarl.training.greedy_eval import evaluate, evaluation_seed
 from dsmarl.training.methods import build_learner, build_method
 from dsmarl.training.windows import WindowStats
 

@@ -16,7 +16,7 @@ import torch
 from dsmarl.envs.flocking import VecFlockingEnv
 from dsmarl.shield import DynamicShield
 from dsmarl.spec import EnvSpec, ExperimentSpec, ShieldSpec
-from dsmarl.training.evaluation import evaluate, evaluation_seed
+from dsmarl.training.greedy_eval import evaluate, evaluation_seed
 from dsmarl.training.methods import DynamicShieldMethod, PlainMethod, build_learner, build_method
 from dsmarl.training.run import RunInputError, read_run_spec
 from dsmarl.training.run_dir import RunDir
