@@ -7,10 +7,12 @@ boundaries) and the spec (total episodes) each need from `schedule:`.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from dsmarl.spec.experiment import BandSpec, PhaseSpec
+if TYPE_CHECKING:  # experiment.py builds a Schedule; at run time this module needs no models
+    from dsmarl.spec.experiment import BandSpec, PhaseSpec
 
 
 class Schedule:
