@@ -221,48 +221,8 @@ def collect(
         _paper_row(recipe, index, runs.get(row.label, []), seed_list, bootstrap, confidence)
         for index, row in enumerate(recipe.rows)
     ]
-    extra_specs = {extra.label: extra for extra in recipe.execution_shield_rows}
-    extra_labels = [
-        *extra_specs,
-        *(label for label in execution_shield if label not in extra_specs),
-    ]
-    extra_rows = []
-    for label in extra_labels:
-        extra = extra_specs.get(label)
-        source = (
-            f"{extra.policy} policies under the final {extra.shield} shield of the same seed"
-            if extra
-            else "execution shield"
-        )
-        extra_rows.append(
-            _execution_shield_row(
-                label, source, execution_shield.get(label, []), seed_list, bootstrap, confidence
-            )
-        )
-    by_label = {row.label: row for row in rows}
-    claims = []
-    for claim in recipe.claims:
-        left = by_label[claim.left.row].cells[claim.left.column].interval
-        right = by_label[claim.right.row].cells[claim.right.column].interval
-        verdict = (
-            "missing"
-            if left is None or right is None
-            else claim_verdict(left, right, claim.op, claim.margin)
-        )
-        claims.append(
-            ClaimResult(
-                claim.text,
-                claim.left.row,
-                claim.left.column,
-                claim.op,
-                claim.right.row,
-                claim.right.column,
-                claim.margin,
-                left,
-                right,
-                verdict,
-            )
-        )
+    extra_rows = _execution_shield_rows(recipe, execution_shield, seed_list, bootstrap, confidence)
+    claims = _judge_claims(recipe, {row.label: row for row in rows})
     budget_settings = recipe.budgets[budget].model_dump() if budget in recipe.budgets else {}
     return Report(
         name=recipe.name,
@@ -277,6 +237,41 @@ def collect(
         claims=claims,
         created=datetime.now(timezone.utc).isoformat(timespec="seconds"),
     )
+
+
+def _execution_shield_rows(recipe, execution_shield, seeds, bootstrap, confidence) -> list:
+    """The rows beyond the paper: plain policies under a DS row's final shield."""
+    extra_specs = {extra.label: extra for extra in recipe.execution_shield_rows}
+    labels = [*extra_specs, *(label for label in execution_shield if label not in extra_specs)]
+    rows = []
+    for label in labels:
+        extra = extra_specs.get(label)
+        source = (
+            f"{extra.policy} policies under the final {extra.shield} shield of the same seed"
+            if extra
+            else "execution shield"
+        )
+        evaluations = execution_shield.get(label, [])
+        rows.append(_execution_shield_row(label, source, evaluations, seeds, bootstrap, confidence))
+    return rows
+
+
+def _judge_claims(recipe: RecipeSpec, by_label: dict[str, RowResult]) -> list[ClaimResult]:
+    """Each claim's verdict from the two cells' intervals ("missing" without both)."""
+    claims = []
+    for claim in recipe.claims:
+        left = by_label[claim.left.row].cells[claim.left.column].interval
+        right = by_label[claim.right.row].cells[claim.right.column].interval
+        verdict = (
+            "missing"
+            if left is None or right is None
+            else claim_verdict(left, right, claim.op, claim.margin)
+        )
+        claims.append(ClaimResult(
+            claim.text, claim.left.row, claim.left.column, claim.op, claim.right.row,
+            claim.right.column, claim.margin, left, right, verdict,
+        ))  # fmt: skip
+    return claims
 
 
 # --- formatting -----------------------------------------------------------------------------
