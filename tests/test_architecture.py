@@ -1,4 +1,4 @@
-"""The layering of docs/design.md ("Layout"), enforced: import-linter's contracts in
+"""The layering of design §1, enforced: import-linter's contracts in
 pyproject.toml, and no import cycle anywhere in dsmarl."""
 
 from __future__ import annotations

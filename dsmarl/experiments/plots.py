@@ -1,4 +1,4 @@
-"""Training curves as in the paper's Figures 3-5, and the shield's own trajectories (DESIGN §10b).
+"""Training curves as in the paper's Figures 3-5, and the shield's own trajectories (design §11).
 
     plot_figure({"MADDPG": [s0, s1, s2], "DS-MADDPG": [...]}, out / "fig3", "Main experiments")
     plot_thresholds(curves, out / "thresholds")      # th_col, th_cross of every DS row

@@ -1,4 +1,4 @@
-"""SAILR's cost critic (DESIGN §6): each agent's local Q_c(o_i, a_i) of the backup policy.
+"""SAILR's cost critic (design §7): each agent's local Q_c(o_i, a_i) of the backup policy.
 
     Q_c(o_i, a_i) <- c_i + cost_gamma * (1 - terminal) * Q_c'(o'_i, backup(o'_i))
 

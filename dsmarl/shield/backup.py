@@ -1,5 +1,5 @@
 """The backup policy: an artificial potential field pushing away from what is close (paper
-§II.A, Fig. 1(d); DESIGN §3).
+§II.A, Fig. 1(d); design §3).
 
     F_col   = sum over rays   with d_k < d_col   of (1/d_k - 1/d_col)   / d_k^2 * (-u_k)
     F_cross = sum over agents with d_j < d_cross of (1/d_j - 1/d_cross) / d_j^2 * (-u_j)

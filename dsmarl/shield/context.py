@@ -14,7 +14,7 @@ class ShieldContext:
     """Passed to every registered metric and backup policy.
 
     layout: where target, other agents, rays and velocity sit in an observation.
-    dt, damping, sensitivity, mass, max_speed: the motion model of DESIGN §2.
+    dt, damping, sensitivity, mass, max_speed: the motion model of design §2.
     action_low, action_high: the action (force) bounds; the environment clips actions to them,
         so metrics clip too before predicting the displacement.
     """

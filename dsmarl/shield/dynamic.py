@@ -1,4 +1,4 @@
-"""The dynamic shield (paper §II.B, DESIGN §4): judge every agent's proposed action against the
+"""The dynamic shield (paper §II.B, design §4-5): judge every agent's proposed action against the
 current thresholds and terminate or intervene.
 
     terminate  an environment in which any agent's action is unsafe by threshold (I_m <= th_m

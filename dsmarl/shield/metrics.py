@@ -1,4 +1,4 @@
-"""Safety metrics I_m(o_i, a_i) (paper §II.A, DESIGN §3), scalar and vectorized.
+"""Safety metrics I_m(o_i, a_i) (paper §II.A, design §3), scalar and vectorized.
 
     move    = the displacement agent i makes in one step if it applies a_i (its motion model)
     I_col   = min_k (d_obs_k - dot(u_k, move))       u_k: unit direction of ray k

@@ -1,5 +1,5 @@
 """SAILR's intervention rule (Wagener, Boots and Cheng, "Safe Reinforcement Learning Using
-Advantage-Based Intervention", ICML 2021; DESIGN §6).
+Advantage-Based Intervention", ICML 2021; design §7).
 
 The backup policy's cost critic Q_c (learned by the training code from replay, cost 1 on a real
 unsafety) scores the learner's proposal against the backup's own action; SAILR intervenes where

@@ -4,7 +4,7 @@
     th_m + delta   if N_unsafe_m / N >  upper
     th_m           otherwise
 
-then clamped to [minimum, maximum] where they are set (docs/design.md, "Eq. (1)").  A higher unsafety rate can only
+then clamped to [minimum, maximum] where they are set (design §4).  A higher unsafety rate can only
 raise the threshold (tighten the shield), so the result is non-decreasing in the rate.
 
 `ThresholdController` keeps, per category, the current threshold and the count of real

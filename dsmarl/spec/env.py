@@ -1,4 +1,4 @@
-"""`env:` the flocking navigation task (DESIGN §2). Every constant of the task lives here."""
+"""`env:` the flocking navigation task (design §2). Every constant of the task lives here."""
 
 from __future__ import annotations
 

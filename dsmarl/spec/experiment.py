@@ -1,4 +1,4 @@
-"""The whole experiment: one YAML file (DESIGN §7)."""
+"""The whole experiment: one YAML file (design §8)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""`learner:` MADDPG / MATD3 hyperparameters (DESIGN §5)."""
+"""`learner:` MADDPG / MATD3 hyperparameters (design §6)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""`shield:` unsafety categories, their metrics and thresholds, backup policy, window (DESIGN §3-4, §6)."""
+"""`shield:` unsafety categories, their metrics and thresholds, backup policy, window (design §3-5, §7)."""
 
 from __future__ import annotations
 
@@ -108,7 +108,7 @@ class BackupSpec(SpecModel):
 
 
 class SailrSpec(SpecModel):
-    """SAILR's advantage-based intervention (Wagener et al. 2021; DESIGN §6)."""
+    """SAILR's advantage-based intervention (Wagener et al. 2021; design §7)."""
 
     eta: float = Field(0.1, ge=0, description="Intervene when Q_c(o, a) - Q_c(o, backup(o)) > eta.")
     cost_gamma: float = Field(0.95, gt=0, lt=1, description="Discount of the cost critic.")

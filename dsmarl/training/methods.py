@@ -1,5 +1,5 @@
 """The methods of Table I, one object each: what a method does to the policy's proposals before
-they reach the environment, and what its replay buffer stores (docs/design.md, "Methods").
+they reach the environment, and what its replay buffer stores (design §5).
 
     method = build_method(spec)            # the one place that reads shield.kind
     learner = build_learner(spec, env, method)

@@ -1,6 +1,6 @@
 """The rates of a set of finished episodes: one definition for metrics.csv, eval.json and the CLI.
 
-Definitions (docs/design.md, "Metrics"): a rate is the fraction of episodes that ended so
+Definitions (design §10): a rate is the fraction of episodes that ended so
 (success, out of the arena, time limit), or in which a real unsafety of an event happened
 (`unsafety_rate_<event>` per event the environment reports, `unsafety_rate` for any event); the
 intervention rate is the fraction of agent-steps whose action the shield replaced.

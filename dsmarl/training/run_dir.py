@@ -12,7 +12,7 @@
     RUN/.lock                   held by the one process that writes the directory
 
 Every file is replaced atomically, so a run killed at any instant leaves a directory that
-`--resume` continues to the same numbers as an uninterrupted run (docs/design.md, "Runs").
+`--resume` continues to the same numbers as an uninterrupted run (design §9).
 Readers (eval, report, plot) never write here and need no lock.
 """
 

@@ -3,7 +3,7 @@
 One `step()` is one vectorised environment step of all B environments:
 
     proposed  = mu(o) + noise                      every agent of every environment at once
-    applied   = shield(o, proposed, mode, th)      terminate / intervene / none (DESIGN §4)
+    applied   = shield(o, proposed, mode, th)      terminate / intervene / none (design §5)
     o', r     = env.step(applied)                  terminated environments do not move
     buffer   <- (o, a_stored, r_stored, o', terminal)
     every `update_every` transitions: one update round of the learner

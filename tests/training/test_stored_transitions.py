@@ -1,4 +1,4 @@
-"""What the replay buffer stores in each shield mode (DESIGN §4), and when targets bootstrap."""
+"""What the replay buffer stores in each shield mode (design §5), and when targets bootstrap."""
 
 import numpy as np
 import pytest

@@ -1,4 +1,4 @@
-"""The flocking navigation task (DESIGN §2): numba-vectorized environments and adapters.
+"""The flocking navigation task (design §2): numba-vectorized environments and adapters.
 
     env = VecFlockingEnv(num_envs=1024, seed=0)      # EnvSpec fields as keyword options
     obs = env.reset()                                 # (B, n_agents, obs_dim) float64

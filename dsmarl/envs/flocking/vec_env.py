@@ -69,7 +69,7 @@ class StepResult(NamedTuple):
 
 
 class VecFlockingEnv:
-    """B independent flocking navigation environments (DESIGN §2), stepped together.
+    """B independent flocking navigation environments (design §2), stepped together.
 
     `env_options` are EnvSpec fields (unknown keys raise pydantic's ValidationError, a
     ValueError). All numbers are float64 (observations included): float32 was not measured to be
