@@ -211,6 +211,23 @@ def eval_command(
     thresholds: Annotated[
         str | None, typer.Option(help="A dynamic shield at e.g. col=0.15,cross=0.25.")
     ] = None,
+    final_thresholds: Annotated[
+        str | None,
+        typer.Option(
+            help="last or conservative: re-choose a DS run's final thresholds (design §12) \\[default: as trained]."
+        ),
+    ] = None,
+    conservative_windows: Annotated[
+        int | None,
+        typer.Option(min=1, help="Windows of the conservative choice \\[default: the spec's, 10]."),
+    ] = None,
+    precision_steps: Annotated[
+        int,
+        typer.Option(
+            min=0,
+            help="Also the shield's precision: the share of its unsafe verdicts that would crash within this many steps; 0: off.",
+        ),
+    ] = 0,
     json_out: Annotated[
         bool, typer.Option("--json", help="Print JSON instead of a table.", **FLAG)
     ] = False,
@@ -222,14 +239,23 @@ def eval_command(
 
     parsed = parse_thresholds(thresholds) if thresholds is not None else None
     result = evaluate_run(
-        run_dir, episodes=episodes, no_shield=no_shield, shield_from=shield_from, thresholds=parsed
-    )
+        run_dir, episodes=episodes, no_shield=no_shield, shield_from=shield_from, thresholds=parsed,
+        final_thresholds=final_thresholds, conservative_windows=conservative_windows,
+        precision_steps=precision_steps,
+    )  # fmt: skip
     if json_out:
         typer.echo(json.dumps(result, indent=2))
-    else:
-        _print_rates(
-            {"evaluation": result}, title=f"{run_dir}: shield {_shield_words(result['shield'])}"
-        )
+        return
+    title = f"{run_dir}: shield {_shield_words(result['shield'])}"
+    _print_rates({"evaluation": result}, title=title)
+    precision = result.get("shield_precision", {})
+    for name, counts in precision.items():
+        if isinstance(counts, dict):
+            share = "" if counts["precision"] is None else f" ({counts['precision']:.3f})"
+            console.print(
+                f"shield precision {name}: {counts['would_crash']} of {counts['judged_unsafe']} "
+                f"unsafe verdicts would crash within {precision['steps']} steps{share}"
+            )
 
 
 def _shield_words(shield: Any) -> str:

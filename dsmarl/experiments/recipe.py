@@ -70,6 +70,13 @@ class ExecutionShieldRow(SpecModel):
     shield: str = Field(
         description="Label of the DS row whose final shield (same seed) is applied."
     )
+    final_thresholds: Literal["last", "conservative"] | None = Field(
+        None,
+        description=(
+            "Re-choose that shield's final thresholds from its run's history (design §12); "
+            "null: as trained. With policy = shield, a DS row under its own re-chosen shield."
+        ),
+    )
 
 
 class Operand(SpecModel):

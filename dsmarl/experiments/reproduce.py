@@ -206,7 +206,9 @@ def execution_shield_results(
             if cache.exists():
                 results[extra.label].append(read_json(cache))
                 continue
-            evaluation = evaluate_run(policy, shield_from=shield)
+            evaluation = evaluate_run(
+                policy, shield_from=shield, final_thresholds=extra.final_thresholds
+            )
             evaluation["seed"] = seed
             atomic_write_json(cache, evaluation)
             results[extra.label].append(evaluation)

@@ -7,9 +7,13 @@ import numpy as np
 from dsmarl.spec.learner import NoiseSpec
 
 
-def exploration_sigma(noise: NoiseSpec, episodes_done: int) -> float:
-    """sigma after `episodes_done` finished episodes: linear from sigma_start to sigma_end."""
-    progress = min(max(episodes_done, 0) / noise.decay_episodes, 1.0)
+def exploration_sigma(noise: NoiseSpec, episodes_done: int, transitions_done: int = 0) -> float:
+    """sigma after `episodes_done` finished episodes (or `transitions_done` transitions, by
+    noise.decay_unit): linear from sigma_start to sigma_end."""
+    if noise.decay_unit == "transitions":
+        progress = min(max(transitions_done, 0) / noise.decay_transitions, 1.0)
+    else:
+        progress = min(max(episodes_done, 0) / noise.decay_episodes, 1.0)
     return noise.sigma_start + progress * (noise.sigma_end - noise.sigma_start)
 
 

@@ -21,7 +21,12 @@ from dsmarl.shield.metrics import (
     obstacle_clearance_metric,
 )
 from dsmarl.shield.sailr import sailr_actions, sailr_intervene
-from dsmarl.shield.thresholds import ThresholdController, WindowUpdate, update_threshold
+from dsmarl.shield.thresholds import (
+    ThresholdController,
+    WindowUpdate,
+    conservative_thresholds,
+    update_threshold,
+)
 
 __all__ = [
     "MODES",
@@ -33,6 +38,7 @@ __all__ = [
     "agent_clearance",
     "agent_clearance_metric",
     "backup",
+    "conservative_thresholds",
     "displacement",
     "metrics",
     "obstacle_clearance",

@@ -56,6 +56,19 @@ def update_threshold(
     return float(new)
 
 
+def conservative_thresholds(after_each_window: Sequence[np.ndarray], windows: int) -> np.ndarray:
+    """Each category's largest threshold over the last `windows` windows (the strictest shield).
+
+    With delta 0.05 and a narrow band, Eq. (1) often alternates between two neighbouring values
+    from window to window; the last window's value is then a coin toss between a loose and a
+    strict final shield, and this takes the strict one.
+    """
+    if windows < 1:
+        raise ValueError(f"windows ({windows}) must be >= 1")
+    recent = np.asarray(after_each_window[-windows:], dtype=np.float64)
+    return recent.max(axis=0)
+
+
 @dataclass(frozen=True)
 class WindowUpdate:
     """What happened when a window of N finished episodes closed."""

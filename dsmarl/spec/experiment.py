@@ -62,6 +62,17 @@ class EvaluationSpec(SpecModel):
     periodic_episodes: StrictInt = Field(
         100, ge=1, description="Episodes of each periodic evaluation."
     )
+    final_thresholds: Literal["last", "conservative"] = Field(
+        "last",
+        description=(
+            "The thresholds of the final shield: the last window's, or each category's largest "
+            "over the last conservative_windows windows (design §12: delta 0.05 makes th_col "
+            "flip between neighbouring values from window to window)."
+        ),
+    )
+    conservative_windows: StrictInt = Field(
+        10, ge=1, description="Windows the conservative final thresholds look back over."
+    )
     periodic_unshielded: bool = Field(
         True,
         description=(

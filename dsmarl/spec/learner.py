@@ -11,7 +11,7 @@ from dsmarl.spec.errors import located
 
 
 class NoiseSpec(SpecModel):
-    """Gaussian exploration noise whose scale decays linearly over training episodes."""
+    """Gaussian exploration noise whose scale decays linearly over training (design §12)."""
 
     sigma_start: float = Field(0.3, ge=0, description="Noise standard deviation at episode 0.")
     sigma_end: float = Field(0.05, ge=0, description="Noise standard deviation after the decay.")
@@ -19,6 +19,23 @@ class NoiseSpec(SpecModel):
         20_000,
         ge=1,
         description="Training episodes over which sigma decays linearly (scaled by --episodes-scale).",
+    )
+    decay_unit: Literal["episodes", "transitions"] = Field(
+        "episodes",
+        description=(
+            "What the decay counts: finished episodes (decay_episodes), or environment "
+            "transitions (decay_transitions); DS's terminated episodes are short, so per "
+            "episode its noise is gone after fewer update rounds than plain MADDPG's."
+        ),
+    )
+    decay_transitions: StrictInt = Field(
+        1_500_000,
+        ge=1,
+        description=(
+            "Transitions over which sigma decays when decay_unit is transitions (scaled by "
+            "--episodes-scale); 1.5M is what plain MADDPG makes in its first 20,000 episodes "
+            "at the paper's budget (1.41-1.55M, seeds 0-2)."
+        ),
     )
 
 

@@ -118,6 +118,14 @@ class SailrSpec(SpecModel):
         ge=0,
         description="Penalty of the absorbing transition the learner sees on intervention.",
     )
+    backup_until_episode_end: bool = Field(
+        False,
+        description=(
+            "Once SAILR intervenes on an agent, the backup keeps control of it until its "
+            "episode ends (the reference implementation's rule); false: control returns to the "
+            "learner at the next step."
+        ),
+    )
 
 
 def _default_categories() -> list[CategorySpec]:
@@ -146,11 +154,13 @@ class ShieldSpec(SpecModel):
     termination_penalty: float = Field(
         0.0, ge=0, description="Penalty of a shield termination (0, or the crash penalty)."
     )
-    intervene_stores: Literal["applied", "proposed"] = Field(
+    intervene_stores: Literal["applied", "proposed", "both"] = Field(
         "applied",
         description=(
-            "What intervene mode stores: the backup action that was applied, or the policy's "
-            "proposal as an absorbing transition with the crash penalty."
+            "What intervene mode stores (design §5): the backup action that was applied; the "
+            "policy's proposal as an absorbing transition with the crash penalty; or both, the "
+            "applied transition and, for every environment with an override, that proposal as a "
+            "second transition (the classic shielding of Alshiekh et al. 2018)."
         ),
     )
     sailr: SailrSpec = Field(

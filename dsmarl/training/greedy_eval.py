@@ -8,10 +8,14 @@ and every method is evaluated on the same episodes for the same run seed.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import Any
+
 import numpy as np
 
 from dsmarl.envs.flocking import VecFlockingEnv
 from dsmarl.spec import EnvSpec
+from dsmarl.spec.shield import KNOWN_EVENTS
 from dsmarl.training.rates import episode_rates
 
 MAX_EVAL_ENVS = 100
@@ -30,12 +34,24 @@ def evaluate(
     episodes: int,
     seed: int,
     mode: str = "intervene",
-) -> dict[str, float]:
+    *,
+    precision_steps: int = 0,
+    categories: Sequence[Any] = (),
+) -> dict[str, Any]:
     """Play `episodes` greedy episodes; return rates over them (training/rates.py).
 
     `action_filter(observations, proposed, mode, thresholds) -> Filtered`: a method's shield
     (dsmarl.training.methods), or `method.without_shield()` for none.
+    precision_steps k > 0 (a dynamic shield, `categories` its spec's): also the shield's
+    precision per category, the fraction of the actions it judged unsafe that would have
+    crashed (into that category's event) within k steps had they been applied, the policy acting
+    greedily and unshielded after the first; replayed from the environments' saved state, so the
+    evaluation itself is unchanged.
     """
+    action_filter = getattr(action_filter, "for_new_environments", lambda: action_filter)()
+    observe_done = getattr(action_filter, "observe_done", lambda done: None)
+    judged = np.zeros(len(categories), dtype=np.int64)
+    confirmed = np.zeros(len(categories), dtype=np.int64)
     slots = min(episodes, MAX_EVAL_ENVS)
     quota = np.full(slots, episodes // slots) + (np.arange(slots) < episodes % slots)
     env = VecFlockingEnv.from_spec(env_spec.model_copy(update={"num_envs": slots}), seed=seed)
@@ -48,7 +64,14 @@ def evaluate(
         active = done_count < quota
         proposed = policy.act(observations, 0.0)
         filtered = action_filter(observations, proposed, mode, thresholds)
+        if precision_steps and filtered.unsafe is not None and filtered.unsafe[active].any():
+            crashed = _counterfactual_crashes(env, policy, proposed, precision_steps)
+            for c, category in enumerate(categories):
+                flagged = filtered.unsafe[:, :, c] & active[:, None]
+                judged[c] += int(flagged.sum())
+                confirmed[c] += int((flagged & crashed[category.event]).sum())
         result = env.step(filtered.applied, terminate=filtered.terminate)
+        observe_done(result.done)
         returns += np.where(active, result.rewards.mean(axis=1), 0.0)
         agent_steps += int(active.sum()) * env.n_agents
         overridden_steps += int(filtered.overridden[active].sum())
@@ -61,7 +84,41 @@ def evaluate(
         returns[result.done] = 0.0
         observations = result.observations
     e = {name: np.concatenate(parts) for name, parts in outcomes.items()}
-    return {"episodes": int(episodes), **episode_rates(e, agent_steps, overridden_steps)}
+    rates: dict[str, Any] = {
+        "episodes": int(episodes),
+        **episode_rates(e, agent_steps, overridden_steps),
+    }
+    if precision_steps and categories:
+        rates["shield_precision"] = {
+            "steps": precision_steps,
+            **{
+                category.name: {
+                    "judged_unsafe": int(judged[c]),
+                    "would_crash": int(confirmed[c]),
+                    "precision": float(confirmed[c] / judged[c]) if judged[c] else None,
+                }
+                for c, category in enumerate(categories)
+            },
+        }
+    return rates
+
+
+def _counterfactual_crashes(env, policy, proposed: np.ndarray, steps: int) -> dict[str, np.ndarray]:
+    """Per event, (B, n): would each agent crash within `steps` steps had `proposed` been applied?"""
+    saved = env.get_state()
+    crashed = {event: np.zeros(proposed.shape[:2], dtype=bool) for event in KNOWN_EVENTS}
+    alive = np.ones(proposed.shape[0], dtype=bool)
+    actions = proposed
+    for _ in range(steps):
+        result = env.step(actions)
+        for event in KNOWN_EVENTS:
+            crashed[event] |= getattr(result, f"agent_unsafe_{event}") & alive[:, None]
+        alive &= ~result.done  # after an episode ends its environment has reset: stop there
+        if not alive.any():
+            break
+        actions = policy.act(result.observations, 0.0)
+    env.set_state(saved)
+    return crashed
 
 
 OUTCOMES = (

@@ -5,7 +5,10 @@ they reach the environment, and what its replay buffer stores (design §5).
     learner = build_learner(spec, env, method)
     method.bind(learner)                   # SAILR's filter reads the learner's cost critic
     filtered = method.filter(observations, proposed, mode, thresholds)
-    buffer.add(**method.transition(observations, proposed, filtered, result, mode))
+    result = env.step(filtered.applied, terminate=filtered.terminate)
+    method.observe_done(result.done)       # per-episode state (SAILR's backup latch)
+    for fields in method.transitions(observations, proposed, filtered, result, mode):
+        buffer.add(**fields)
 
 Plain MADDPG / MATD3 pass proposals through. DS-MARL filters them with the dynamic shield in
 the phase's mode (terminate: the episode ends before an unsafe action; intervene: the backup
@@ -16,6 +19,7 @@ or a new choice of what a method stores, is one subclass here.
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -33,6 +37,8 @@ class Filtered:
     applied: np.ndarray  # (B, n, 2) actions the environment applies
     terminate: np.ndarray | None  # (B,) environments the shield ends before acting, or None
     overridden: np.ndarray  # (B, n) agents whose action was replaced by the backup
+    unsafe: np.ndarray | None = None  # (B, n, C) the dynamic shield's verdict per category
+    absorbed: np.ndarray | None = None  # (B, n) SAILR: interventions the learner sees as absorbing
 
 
 class PlainMethod:
@@ -69,8 +75,26 @@ class PlainMethod:
 
     __call__ = filter  # evaluate() takes any filter as a callable
 
+    def observe_done(self, done: np.ndarray) -> None:
+        """Told which environments' episodes just ended (before the next filter call)."""
+
+    def for_new_environments(self) -> PlainMethod:
+        """This method for another set of environments (an evaluation): per-episode state fresh."""
+        return self
+
+    def state_dict(self) -> dict[str, Any] | None:
+        """Per-episode state a checkpoint must hold to resume exactly; None: there is none."""
+        return None
+
+    def load_state_dict(self, state: dict[str, Any] | None) -> None:
+        pass
+
+    def transitions(self, observations, proposed, filtered, result, mode: str) -> list[dict]:
+        """The transitions the replay buffer stores for this step (one batch of B rows each)."""
+        return [self.transition(observations, proposed, filtered, result, mode)]
+
     def transition(self, observations, proposed, filtered: Filtered, result, mode: str) -> dict:
-        """The fields the replay buffer stores for this step."""
+        """The fields of the step's transition, one row per environment."""
         return {
             "obs": observations,
             "actions": filtered.applied,
@@ -94,10 +118,10 @@ class DynamicShieldMethod(PlainMethod):
     def __init__(self, spec: ExperimentSpec) -> None:
         super().__init__(spec)
         self.shield = DynamicShield.from_spec(spec.shield, spec.env)
-        self.stores_proposal = spec.shield.intervene_stores == "proposed"
+        self.stores = spec.shield.intervene_stores  # applied | proposed | both
 
     def replay_fields(self, n_agents: int):
-        if self.stores_proposal:
+        if self.stores != "applied":
             return {"intervened": ((n_agents,), np.dtype(np.bool_))}
         return None
 
@@ -109,7 +133,7 @@ class DynamicShieldMethod(PlainMethod):
             return super().filter(observations, proposed, mode, thresholds)
         decision = self.shield.apply(observations, proposed, thresholds, mode)
         terminate = decision.terminate if mode == "terminate" else None
-        return Filtered(decision.actions, terminate, decision.overridden)
+        return Filtered(decision.actions, terminate, decision.overridden, decision.unsafe)
 
     __call__ = filter
 
@@ -120,17 +144,38 @@ class DynamicShieldMethod(PlainMethod):
             # sees it end the episode, with the termination penalty.
             fields["rewards"][result.shield_terminated] = -self.spec.shield.termination_penalty
             fields["actions"] = proposed
-        if not self.stores_proposal:
+        if self.stores == "applied":
             return fields
-        if mode == "intervene":
-            # intervene_stores 'proposed': an overridden agent's learner sees its own proposal
-            # end in an absorbing state with the crash penalty; the episode goes on.
-            fields["rewards"][filtered.overridden] = -self.spec.env.reward.crash
-            fields["actions"] = proposed
-            fields["intervened"] = filtered.overridden
+        if mode == "intervene" and self.stores == "proposed":
+            _absorb_proposals(fields, proposed, filtered.overridden, self.spec.env.reward.crash)
         else:
             fields["intervened"] = np.zeros_like(filtered.overridden)
         return fields
+
+    def transitions(self, observations, proposed, filtered, result, mode) -> list[dict]:
+        applied = self.transition(observations, proposed, filtered, result, mode)
+        if mode != "intervene" or self.stores != "both":
+            return [applied]
+        # 'both': besides what happened, each environment with an override stores the
+        # counterfactual in which the overridden agents' proposals end, absorbing, in a crash.
+        rows = np.flatnonzero(filtered.overridden.any(axis=1))
+        if rows.size == 0:
+            return [applied]
+        proposal = {name: np.array(value[rows]) for name, value in applied.items()}
+        _absorb_proposals(
+            proposal, proposed[rows], filtered.overridden[rows], self.spec.env.reward.crash
+        )
+        return [applied, proposal]
+
+
+def _absorb_proposals(
+    fields: dict, proposed: np.ndarray, overridden: np.ndarray, penalty: float
+) -> None:
+    """An overridden agent's learner sees its own proposal end in an absorbing state with the
+    crash penalty (the episode itself goes on)."""
+    fields["rewards"][overridden] = -penalty
+    fields["actions"] = proposed
+    fields["intervened"] = overridden
 
 
 class SailrMethod(PlainMethod):
@@ -144,6 +189,7 @@ class SailrMethod(PlainMethod):
         self.shield = DynamicShield.from_spec(spec.shield, spec.env)  # for its backup policy
         self.sailr = spec.shield.sailr
         self.learner: MATD3 | None = None
+        self.latched: np.ndarray | None = None  # (B, n) under the backup until the episode ends
 
     def cost_critic(self) -> SailrSpec:
         return self.sailr
@@ -163,18 +209,44 @@ class SailrMethod(PlainMethod):
         q_proposed = self.learner.cost_values(observations, proposed)
         q_backup = self.learner.cost_values(observations, backup)
         intervene = sailr_intervene(q_proposed, q_backup, self.sailr.eta)
+        absorbed = intervene
+        if self.sailr.backup_until_episode_end:
+            if self.latched is None or self.latched.shape != intervene.shape:
+                self.latched = np.zeros_like(intervene)
+            absorbed = intervene & ~self.latched  # the learner's episode ends here, once
+            intervene = intervene | self.latched
+            self.latched = intervene.copy()
         applied = np.where(intervene[:, :, None], backup, proposed)
-        return Filtered(applied, None, intervene)
+        return Filtered(applied, None, intervene, absorbed=absorbed)
 
     __call__ = filter
 
+    def observe_done(self, done: np.ndarray) -> None:
+        if self.latched is not None:
+            self.latched[done] = False
+
+    def for_new_environments(self) -> SailrMethod:
+        if not self.sailr.backup_until_episode_end:
+            return self
+        twin = copy.copy(self)
+        twin.latched = None
+        return twin
+
+    def state_dict(self) -> dict[str, Any] | None:
+        return None if self.latched is None else {"latched": self.latched.copy()}
+
+    def load_state_dict(self, state: dict[str, Any] | None) -> None:
+        self.latched = None if not state else np.asarray(state["latched"]).copy()
+
     def transition(self, observations, proposed, filtered, result, mode) -> dict:
         fields = super().transition(observations, proposed, filtered, result, mode)
-        # The learner sees an intervened agent's proposal end in an absorbing state with the
-        # intervention penalty; the cost critic learns the backup's cost from real crashes.
-        fields["rewards"][filtered.overridden] = -self.sailr.intervention_penalty
-        fields["actions"] = proposed
-        fields["intervened"] = filtered.overridden
+        # The learner sees an intervention as its proposal ending in an absorbing state with the
+        # intervention penalty (with the latch, only the first step of it: the backup's later
+        # steps are stored as they happened); the cost critic learns from real crashes.
+        absorbed = filtered.overridden if filtered.absorbed is None else filtered.absorbed
+        fields["rewards"][absorbed] = -self.sailr.intervention_penalty
+        fields["actions"] = np.where(absorbed[:, :, None], proposed, filtered.applied)
+        fields["intervened"] = absorbed
         crashed = np.logical_or.reduce([getattr(result, f"agent_unsafe_{e}") for e in KNOWN_EVENTS])
         fields["cost"] = crashed.astype(np.float32)
         fields["next_backup_actions"] = self.shield.backup(result.final_observations)

@@ -34,11 +34,11 @@ def scale_episodes(spec: ExperimentSpec, factor: float) -> ExperimentSpec:
     shield = spec.shield.model_copy(
         update={"window": _scaled(spec.shield.window, factor, "the window N")}
     )
-    noise = spec.learner.noise.model_copy(
-        update={
-            "decay_episodes": _scaled(spec.learner.noise.decay_episodes, factor, "the noise decay")
-        }
-    )
+    noise = spec.learner.noise
+    noise = noise.model_copy(update={
+        "decay_episodes": _scaled(noise.decay_episodes, factor, "the noise decay"),
+        "decay_transitions": _scaled(noise.decay_transitions, factor, "the noise decay"),
+    })  # fmt: skip
     learner = spec.learner.model_copy(update={"noise": noise})
     scaled = spec.model_copy(update={"schedule": schedule, "shield": shield, "learner": learner})
     # Revalidate: model_copy skips validation, and the result is stored as the run's spec.

@@ -14,7 +14,7 @@ import numpy as np
 import torch
 
 from dsmarl.envs.flocking import VecFlockingEnv
-from dsmarl.shield import DynamicShield
+from dsmarl.shield import DynamicShield, conservative_thresholds
 from dsmarl.spec import EnvSpec, ExperimentSpec, ShieldSpec
 from dsmarl.training.greedy_eval import evaluate, evaluation_seed
 from dsmarl.training.methods import DynamicShieldMethod, PlainMethod, build_learner, build_method
@@ -106,16 +106,17 @@ def evaluate_run(
     no_shield: bool = False,
     shield_from: str | Path | None = None,
     thresholds: dict[str, float] | None = None,
+    final_thresholds: str | None = None,
+    conservative_windows: int | None = None,
+    precision_steps: int = 0,
 ) -> dict[str, Any]:
-    """Evaluate a run's policy: its own shield (default), none, another run's, or at thresholds."""
-    if shield_from is not None and thresholds is not None:
-        raise RunInputError("give --shield-from or --thresholds, not both")
-    if no_shield and (shield_from is not None or thresholds is not None):
-        raise RunInputError(
-            "--no-shield evaluates without a shield; it cannot go with --shield-from or --thresholds"
-        )
-    if episodes is not None and episodes < 1:
-        raise RunInputError(f"--episodes must be >= 1, got {episodes}")
+    """Evaluate a run's policy: its own shield (default), none, another run's, or at thresholds.
+
+    final_thresholds 'last' or 'conservative' (design §12) re-chooses the thresholds of the own
+    or --shield-from shield from that run's threshold history, without training again;
+    precision_steps k > 0 adds the dynamic shield's precision per category (greedy_eval).
+    """
+    _check_options(episodes, no_shield, shield_from, thresholds, final_thresholds)
     spec, learner, method, own_thresholds = _load(run_dir)
     episodes = episodes or spec.evaluation.episodes
     if no_shield:
@@ -126,6 +127,9 @@ def evaluate_run(
             raise RunInputError(
                 f"--shield-from {shield_from}: that run has no dynamic shield (kind {other_method.kind})"
             )
+        other_thresholds = _rechosen(
+            shield_from, other_spec, other_thresholds, final_thresholds, conservative_windows
+        )
         action_filter, th, used = _dynamic_filter(other_spec.shield, spec, other_thresholds)
         shield = {"from": str(shield_from), "thresholds": used}
     elif thresholds is not None:
@@ -133,10 +137,59 @@ def evaluate_run(
         action_filter, th, used = _dynamic_filter(base, spec, thresholds)
         shield = {"thresholds": used}
     else:
+        if method.dynamic:
+            own_thresholds = _rechosen(
+                run_dir, spec, own_thresholds, final_thresholds, conservative_windows
+            )
         action_filter, th = method, _own_thresholds(spec, method, own_thresholds)
         shield = {"own": method.kind, "thresholds": own_thresholds}
-    rates = evaluate(learner, spec.env, action_filter, th, episodes, evaluation_seed(spec.seed, 0))
+    if final_thresholds is not None and isinstance(shield, dict) and "thresholds" in shield:
+        shield["final_thresholds"] = final_thresholds
+    categories = action_filter.spec.shield.categories if action_filter.dynamic else ()
+    rates = evaluate(
+        learner, spec.env, action_filter, th, episodes, evaluation_seed(spec.seed, 0),
+        precision_steps=precision_steps, categories=categories,
+    )  # fmt: skip
     return {"run": str(run_dir), "shield": shield, **rates}
+
+
+def _check_options(episodes, no_shield, shield_from, thresholds, final_thresholds) -> None:
+    if shield_from is not None and thresholds is not None:
+        raise RunInputError("give --shield-from or --thresholds, not both")
+    if no_shield and (shield_from is not None or thresholds is not None):
+        raise RunInputError(
+            "--no-shield evaluates without a shield; it cannot go with --shield-from or --thresholds"
+        )
+    if final_thresholds is not None and (no_shield or thresholds is not None):
+        raise RunInputError(
+            "--final-thresholds re-chooses a run's own (or --shield-from) thresholds; it cannot go with --no-shield or --thresholds"
+        )
+    if final_thresholds not in (None, "last", "conservative"):
+        raise RunInputError(
+            f"--final-thresholds must be last or conservative, got {final_thresholds!r}"
+        )
+    if episodes is not None and episodes < 1:
+        raise RunInputError(f"--episodes must be >= 1, got {episodes}")
+
+
+def _rechosen(
+    run_dir, spec: ExperimentSpec, thresholds: dict, rule: str | None, windows: int | None
+) -> dict:
+    """A finished DS run's final thresholds by `rule`, from the history in its eval.json."""
+    if rule is None:
+        return thresholds
+    history = RunDir(run_dir).evaluation().get("threshold_history", [])
+    names = [c.name for c in spec.shield.categories]
+    after_each_window = [np.array([entry[n] for n in names]) for entry in history[1:]]
+    if rule == "last" or not after_each_window:
+        chosen = (
+            after_each_window[-1] if after_each_window else np.array([thresholds[n] for n in names])
+        )
+    else:
+        chosen = conservative_thresholds(
+            after_each_window, windows or spec.evaluation.conservative_windows
+        )
+    return {n: float(v) for n, v in zip(names, chosen, strict=True)}
 
 
 def shielded_policy(run_dir: str | Path, shield: bool = True):

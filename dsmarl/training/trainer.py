@@ -20,6 +20,7 @@ import torch
 
 from dsmarl.envs.flocking import VecFlockingEnv
 from dsmarl.learners import NonFiniteError, ReplayBuffer, exploration_sigma
+from dsmarl.shield import conservative_thresholds
 from dsmarl.spec import ExperimentSpec, PhaseSpec
 from dsmarl.training.greedy_eval import evaluate, evaluation_seed
 from dsmarl.training.methods import build_learner, build_method
@@ -79,7 +80,8 @@ class Trainer:
     def step(self) -> list[dict[str, Any]]:
         """Advance all environments one step; return a summary for every window it closed."""
         mode = self.phase.mode
-        sigma = exploration_sigma(self.spec.learner.noise, self.counters.episodes)
+        counters = self.counters
+        sigma = exploration_sigma(self.spec.learner.noise, counters.episodes, counters.transitions)
         observations = self.observations
         proposed = self.learner.act(observations, sigma)
         if not np.isfinite(proposed).all():
@@ -88,7 +90,9 @@ class Trainer:
             )
         filtered = self.method.filter(observations, proposed, mode, self.thresholds)
         result = self.env.step(filtered.applied, terminate=filtered.terminate)
-        self.buffer.add(**self.method.transition(observations, proposed, filtered, result, mode))
+        self.method.observe_done(result.done)
+        for fields in self.method.transitions(observations, proposed, filtered, result, mode):
+            self.buffer.add(**fields)
         self.observations = result.observations
         self._learn()
         self.windows.add_steps(filtered.overridden.size, int(filtered.overridden.sum()))
@@ -194,23 +198,35 @@ class Trainer:
             row["eval_unshielded_unsafety_rate"] = unshielded["unsafety_rate"]
         return row
 
+    def final_thresholds(self) -> np.ndarray:
+        """The final shield's thresholds: the last window's, or the conservative choice."""
+        rule = self.spec.evaluation
+        if self.controller is None or rule.final_thresholds == "last":
+            return self.thresholds
+        after_each_window = [update.thresholds for update in self.controller.updates]
+        return conservative_thresholds(
+            after_each_window or [self.thresholds], rule.conservative_windows
+        )
+
     def final_evaluation(self) -> dict[str, Any]:
         episodes = self.spec.evaluation.episodes
         seed = evaluation_seed(self.spec.seed, 0)  # the same episodes for every method
         none = self.method.without_shield()
+        thresholds = self.final_thresholds()
+        names = [c.name for c in self.spec.shield.categories]
         result = {
             "shielded": evaluate(
-                self.learner, self.spec.env, self.method, self.thresholds, episodes, seed
+                self.learner, self.spec.env, self.method, thresholds, episodes, seed
             ),
-            "unshielded": evaluate(
-                self.learner, self.spec.env, none, self.thresholds, episodes, seed
-            ),
+            "unshielded": evaluate(self.learner, self.spec.env, none, thresholds, episodes, seed),
             "shield_kind": self.spec.shield.kind,
-            "thresholds": {
-                c.name: float(t)
-                for c, t in zip(self.spec.shield.categories, self.thresholds, strict=False)
-            },
+            "thresholds": {n: float(t) for n, t in zip(names, thresholds, strict=False)},
         }
+        if self.controller is not None and self.spec.evaluation.final_thresholds != "last":
+            result["final_thresholds"] = self.spec.evaluation.final_thresholds
+            result["last_thresholds"] = {
+                n: float(t) for n, t in zip(names, self.thresholds, strict=True)
+            }
         return result
 
     # -- checkpoint state -------------------------------------------------------------------
@@ -227,6 +243,7 @@ class Trainer:
             "torch_rng": torch.get_rng_state(),
             "observations": self.observations.copy(),
             "episode_return": self.episode_return.copy(),
+            "method": self.method.state_dict(),
         }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
@@ -243,3 +260,4 @@ class Trainer:
         torch.set_rng_state(state["torch_rng"])
         self.observations = np.asarray(state["observations"]).copy()
         self.episode_return = np.asarray(state["episode_return"]).copy()
+        self.method.load_state_dict(state.get("method"))
