@@ -97,6 +97,10 @@ def _read_run(path: Path) -> tuple[SeedRun, dict[str, Any] | None]:
         "ok",
         training_episodes=result.get("training", {}).get("episodes"),
         evaluation_episodes=result.get("shielded", {}).get("episodes"),
+        wall_time_s=manifest.get("wall_time_s"),
+        threads=manifest.get("threads", {}).get("torch"),
+        attempts=len(manifest.get("attempts", [])) or None,
+        cpu=(manifest.get("machine") or {}).get("llvm_host_cpu"),
     )
     return run, result
 

@@ -100,6 +100,32 @@ _VERDICT_STYLES = {
 }
 
 
+def _runs_section(report: Report) -> list[str]:
+    """Each finished run's wall time (over its attempts), threads and CPU kind, and the total."""
+    runs = [(row.label, run) for row in report.rows for run in row.runs if run.status == "ok"]
+    timed = [(label, run) for label, run in runs if run.wall_time_s is not None]
+    if not timed:
+        return []
+    out = [
+        "### Runs",
+        "",
+        "| Algorithm | seed | wall time | threads | attempts | CPU |",
+        "|---|---|---|---|---|---|",
+    ]
+    for label, run in timed:
+        out.append(
+            f"| {_md_escape(label)} | {run.seed} | {run.wall_time_s / 60:.1f} min | "
+            f"{run.threads or '?'} | {run.attempts or '?'} | {run.cpu or '?'} |"
+        )
+    total = sum(run.wall_time_s for _, run in timed)
+    out += [
+        "",
+        f"{len(timed)} runs, {total / 3600:.2f} h of training in total (summed over runs).",
+        "",
+    ]
+    return out
+
+
 def _missing_runs(report: Report) -> list[str]:
     lines = []
     for row in (*report.rows, *report.extra_rows):
@@ -249,6 +275,7 @@ def report_markdown(report: Report) -> str:
         summary = ", ".join(f"{n} {v}" for v, n in counts.items() if n)
         out += ["", f"{summary}. {VERDICT_RULE}", ""]
 
+    out += _runs_section(report)
     missing = _missing_runs(report)
     if missing:
         out += ["### Missing runs", "", *(f"- {_md_escape(line)}" for line in missing), ""]

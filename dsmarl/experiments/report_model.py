@@ -40,6 +40,10 @@ class SeedRun:
     reason: str = ""
     training_episodes: int | None = None
     evaluation_episodes: int | None = None
+    wall_time_s: float | None = None  # summed over the run's attempts
+    threads: int | None = None
+    attempts: int | None = None
+    cpu: str | None = None  # LLVM's name of the CPU kind the run started on
 
 
 @dataclass

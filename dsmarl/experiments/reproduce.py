@@ -21,6 +21,7 @@ from dsmarl.experiments.executors import Outcome, default_threads, pending, run_
 from dsmarl.experiments.overview import RunOverview
 from dsmarl.experiments.recipe import TARGETS, RecipeSpec, find_recipe, load_recipe
 from dsmarl.experiments.run_requests import RunRequest, budget_dir, expand, slug
+from dsmarl.training.manifest import git_commit, now
 from dsmarl.training.run_dir import RunDir
 
 
@@ -160,6 +161,7 @@ def reproduce(
 
     def on_done(outcome: Outcome) -> None:
         result.outcomes.append(outcome)
+        _log_invocation(budget_dir(out, budget), entry, time.perf_counter() - started, result)
         if not outcome.ok:
             console.print(f"[red]failed[/] {outcome.run_dir}: {outcome.error}", highlight=False)
 
@@ -168,6 +170,9 @@ def reproduce(
         lock = DirectoryLock(budget_dir(out, budget), "reproduction").acquire()
     except DirectoryLocked as error:
         raise ValueError(str(error)) from None
+    entry = {"recipes": [r.name for _, r in recipes], "started": now(), "git_commit": git_commit(),
+             "to_train": len(plan.todo), "jobs": plan.jobs, "threads": plan.threads}  # fmt: skip
+    _log_invocation(budget_dir(out, budget), entry, 0.0, result)
     try:
         with RunOverview(plan.requests, console):
             if executor == "ray":
@@ -175,6 +180,7 @@ def reproduce(
             else:
                 run_local(plan.todo, plan.jobs, plan.threads, on_done)
     finally:
+        _log_invocation(budget_dir(out, budget), entry, time.perf_counter() - started, result)
         lock.release()
     console.print(f"training done in {time.perf_counter() - started:.0f} s")
     for path, recipe in recipes:
@@ -182,6 +188,42 @@ def reproduce(
         result.reports[recipe.name] = report_dir
         result.figures.extend(figures)
     return result
+
+
+LOG_NAME = "reproduce-log.json"  # one entry per `dsmarl reproduce` that trained, in the budget dir
+
+
+def _log_invocation(root: Path, entry: dict, wall_s: float, result: Reproduction) -> None:
+    """Record this invocation in the budget directory's log: at its start, after each run it
+    finishes and at its end, so that one killed outright still counts to its last finished run."""
+    path = Path(root) / LOG_NAME
+    try:
+        log = read_json(path) if path.exists() else []
+    except (OSError, ValueError):
+        log = []
+    finished = sum(o.ok for o in result.outcomes)
+    update = {**entry, "last_update": now(), "wall_s": round(wall_s, 1), "runs_finished": finished}
+    if log and log[-1].get("started") == entry["started"]:
+        log[-1] = update
+    else:
+        log.append(update)
+    atomic_write_json(path, log)
+
+
+def wall_time_note(root: Path, recipe_name: str) -> list[str]:
+    """The report's line on the reproduction's own wall time, summed over its invocations."""
+    path = Path(root) / LOG_NAME
+    try:
+        log = [e for e in read_json(path) if recipe_name in e.get("recipes", [])]
+    except (OSError, ValueError):
+        return []
+    if not log:
+        return []
+    hours = sum(e["wall_s"] for e in log) / 3600
+    return [
+        f"Reproduction wall time {hours:.2f} h over {len(log)} invocation(s) of `dsmarl "
+        f"reproduce` ({LOG_NAME}; one killed outright counts to its last finished run)."
+    ]
 
 
 def execution_shield_results(
@@ -226,6 +268,7 @@ def write_outputs(recipe, recipe_path, requests, budget, out, console) -> tuple[
     extra = execution_shield_results(recipe, requests, root)
     seeds = sorted({r.seed for r in requests})
     report = collect(recipe, runs, extra, budget=budget, seeds=seeds)
+    report.notes += wall_time_note(root, recipe.name)
     write_report(report, report_dir)
     # Paths relative to the report directory, so that a committed reproduction reports again
     # from any clone of the repository.
@@ -284,6 +327,7 @@ def report_again(report_dir: Path, console: Console) -> Path:
     report = collect(
         recipe, runs, extra, budget=saved["budget"], seeds=sorted({r.seed for r in requests})
     )
+    report.notes += wall_time_note(Path(report_dir).parent, recipe.name)
     write_report(report, Path(report_dir))
     render_report(report, console)
     return Path(report_dir)

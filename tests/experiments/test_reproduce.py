@@ -9,6 +9,7 @@ import time
 from pathlib import Path
 
 import pytest
+from rich.console import Console
 from typer.testing import CliRunner
 
 from dsmarl.cli import app
@@ -225,3 +226,30 @@ def test_dry_run_prints_the_plan_and_trains_nothing(tmp_path: Path):
     assert "estimated wall time" in result.output
     assert "train MADDPG, seed 1" in result.output
     assert not any(tmp_path.iterdir())
+
+
+def test_a_copied_reproduction_reports_again_byte_for_byte(tmp_path: Path):
+    """As a committed reproduction in a fresh clone elsewhere: runs.json's paths are relative."""
+    import shutil
+
+    from dsmarl.experiments.reproduce import report_again
+
+    repo = tmp_path / "repo"
+    (repo / "experiments").mkdir(parents=True)
+    (repo / "training").mkdir()
+    for name in ("tiny-recipe.yaml", "tiny-maddpg.yaml"):
+        shutil.copy(HERE / name, repo / "experiments" / name)
+    shutil.copy(HERE.parent / "training" / "tiny-ds.yaml", repo / "training" / "tiny-ds.yaml")
+    recipe = repo / "experiments" / "tiny-recipe.yaml"
+    recipe.write_text(recipe.read_text().replace("seeds: [0, 1]", "seeds: [0]"))
+    reproduce(str(recipe), budget="test", jobs=2, out=repo / "runs")
+    clone = tmp_path / "clone"
+    shutil.copytree(repo, clone)
+    shutil.rmtree(repo)  # nothing may point back at the original
+    report = clone / "runs" / "test" / "tiny"
+    before = (report / "report.md").read_text()
+    report_again(report, Console(file=open(os.devnull, "w")))
+    assert (report / "report.md").read_text() == before
+    assert "### Runs" in before and "Reproduction wall time" in before
+    log = json.loads((clone / "runs" / "test" / "reproduce-log.json").read_text())
+    assert log[-1]["runs_finished"] == 2 and log[-1]["wall_s"] > 0
