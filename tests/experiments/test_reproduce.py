@@ -1,5 +1,6 @@
 """`dsmarl reproduce` end to end on a tiny recipe: report, figures, resume, Ray = local."""
 
+import io
 import json
 import os
 import signal
@@ -248,7 +249,7 @@ def test_a_copied_reproduction_reports_again_byte_for_byte(tmp_path: Path):
     shutil.rmtree(repo)  # nothing may point back at the original
     report = clone / "runs" / "test" / "tiny"
     before = (report / "report.md").read_text()
-    report_again(report, Console(file=open(os.devnull, "w")))
+    report_again(report, Console(file=io.StringIO()))
     assert (report / "report.md").read_text() == before
     assert "### Runs" in before and "Reproduction wall time" in before
     log = json.loads((clone / "runs" / "test" / "reproduce-log.json").read_text())
