@@ -109,6 +109,10 @@ class Attempt:
             metrics.append(rows)
             if checkpoint:
                 self.run.checkpoints.save(trainer.state_dict())
+                # The wall time up to this checkpoint, so that a killed attempt still counts
+                # (up to here, where its successor resumes) in the run's total.
+                self.manifest["wall_time_s"] = self.wall_time()
+                self.run.write_manifest(self.manifest)
 
     def _finish(self) -> dict[str, Any]:
         trainer = self.trainer

@@ -114,6 +114,11 @@ def test_sigkill_then_resume_gives_the_uninterrupted_numbers(reference_run: Path
     assert eval_result(run) == eval_result(reference_run)
     manifest = json.loads((run / "manifest.json").read_text())
     assert manifest["status"] == "finished" and len(manifest["attempts"]) == 2
+    # The killed attempt's time up to its last checkpoint counts, and the clock runs on.
+    with open(run / "metrics.csv", newline="") as file:
+        walls = [float(row[WALL_TIME]) for row in csv.DictReader(file)]
+    assert walls == sorted(walls)
+    assert manifest["wall_time_s"] >= walls[-1]
 
 
 def test_eval_and_render_commands_on_a_finished_run(reference_run: Path, tmp_path: Path):
