@@ -100,6 +100,47 @@ _VERDICT_STYLES = {
 }
 
 
+def _beyond_paper_section(report: Report) -> list[str]:
+    out = [
+        "### Beyond the paper (not in the paper's Table I)",
+        "",
+        "Every policy's final rates with its own execution-time shield and without any shield, "
+        "and the plain-trained policies evaluated under the DS variant's final shield of the "
+        "same seed.",
+        "",
+        "| Algorithm | " + " | ".join(_EXTRA_TITLES) + " | seeds |",
+        "|---|---|---|---|---|---|",
+    ]
+    for row in (*report.rows, *report.extra_rows):
+        out.append(
+            f"| {_md_escape(row.label)} | "
+            + " | ".join(_extra_cells(row))
+            + f" | {_row_seeds(row)} |"
+        )
+    return [*out, ""]
+
+
+def _claims_section(report: Report) -> list[str]:
+    if not report.claims:
+        return []
+    out = [
+        "### Claims of the paper",
+        "",
+        "| # | Claim | left | right | verdict |",
+        "|---|---|---|---|---|",
+    ]
+    for number, claim in enumerate(report.claims, 1):
+        verdict = f"**{claim.verdict}**" if claim.verdict in ("holds", "fails") else claim.verdict
+        out.append(
+            f"| {number} | {_md_escape(claim.text)} | {format_interval(claim.left)} | "
+            f"{format_interval(claim.right)} | {verdict} |"
+        )
+    verdicts = ("holds", "fails", "undecided", "missing")
+    counts = {v: sum(c.verdict == v for c in report.claims) for v in verdicts}
+    summary = ", ".join(f"{n} {v}" for v, n in counts.items() if n)
+    return [*out, "", f"{summary}. {VERDICT_RULE}", ""]
+
+
 def _runs_section(report: Report) -> list[str]:
     """Each finished run's wall time (over its attempts), threads and CPU kind, and the total."""
     runs = [(row.label, run) for row in report.rows for run in row.runs if run.status == "ok"]
@@ -235,46 +276,8 @@ def report_markdown(report: Report) -> str:
     out += ["", _budget_line(report) + ".", "", _method_line(report), ""]
     out += [*(f"{_md_escape(note)}\n" for note in report.notes)]
 
-    out += [
-        "### Beyond the paper (not in the paper's Table I)",
-        "",
-        "Every policy's final rates with its own execution-time shield and without any shield, "
-        "and the plain-trained policies evaluated under the DS variant's final shield of the "
-        "same seed.",
-        "",
-        "| Algorithm | " + " | ".join(_EXTRA_TITLES) + " | seeds |",
-        "|---|---|---|---|---|---|",
-    ]
-    for row in (*report.rows, *report.extra_rows):
-        out.append(
-            f"| {_md_escape(row.label)} | "
-            + " | ".join(_extra_cells(row))
-            + f" | {_row_seeds(row)} |"
-        )
-    out.append("")
-
-    if report.claims:
-        out += [
-            "### Claims of the paper",
-            "",
-            "| # | Claim | left | right | verdict |",
-            "|---|---|---|---|---|",
-        ]
-        for number, claim in enumerate(report.claims, 1):
-            verdict = (
-                f"**{claim.verdict}**" if claim.verdict in ("holds", "fails") else claim.verdict
-            )
-            out.append(
-                f"| {number} | {_md_escape(claim.text)} | {format_interval(claim.left)} | "
-                f"{format_interval(claim.right)} | {verdict} |"
-            )
-        counts = {
-            v: sum(c.verdict == v for c in report.claims)
-            for v in ("holds", "fails", "undecided", "missing")
-        }
-        summary = ", ".join(f"{n} {v}" for v, n in counts.items() if n)
-        out += ["", f"{summary}. {VERDICT_RULE}", ""]
-
+    out += _beyond_paper_section(report)
+    out += _claims_section(report)
     out += _runs_section(report)
     missing = _missing_runs(report)
     if missing:

@@ -158,21 +158,31 @@ def reproduce(
     result = Reproduction()
     if dry_run:
         return result
+    _train_plan(plan, recipes, executor, address, budget_dir(out, budget), result, console)
+    for path, recipe in recipes:
+        report_dir, figures = write_outputs(recipe, path, plans[path], budget, out, report_console)
+        result.reports[recipe.name] = report_dir
+        result.figures.extend(figures)
+    return result
+
+
+def _train_plan(plan, recipes, executor, address, root: Path, result, console) -> None:
+    """Train the plan's runs, holding the budget directory's lock, logging the invocation."""
 
     def on_done(outcome: Outcome) -> None:
         result.outcomes.append(outcome)
-        _log_invocation(budget_dir(out, budget), entry, time.perf_counter() - started, result)
+        _log_invocation(root, entry, time.perf_counter() - started, result)
         if not outcome.ok:
             console.print(f"[red]failed[/] {outcome.run_dir}: {outcome.error}", highlight=False)
 
     started = time.perf_counter()
     try:
-        lock = DirectoryLock(budget_dir(out, budget), "reproduction").acquire()
+        lock = DirectoryLock(root, "reproduction").acquire()
     except DirectoryLocked as error:
         raise ValueError(str(error)) from None
     entry = {"recipes": [r.name for _, r in recipes], "started": now(), "git_commit": git_commit(),
              "to_train": len(plan.todo), "jobs": plan.jobs, "threads": plan.threads}  # fmt: skip
-    _log_invocation(budget_dir(out, budget), entry, 0.0, result)
+    _log_invocation(root, entry, 0.0, result)
     try:
         with RunOverview(plan.requests, console):
             if executor == "ray":
@@ -180,14 +190,9 @@ def reproduce(
             else:
                 run_local(plan.todo, plan.jobs, plan.threads, on_done)
     finally:
-        _log_invocation(budget_dir(out, budget), entry, time.perf_counter() - started, result)
+        _log_invocation(root, entry, time.perf_counter() - started, result)
         lock.release()
     console.print(f"training done in {time.perf_counter() - started:.0f} s")
-    for path, recipe in recipes:
-        report_dir, figures = write_outputs(recipe, path, plans[path], budget, out, report_console)
-        result.reports[recipe.name] = report_dir
-        result.figures.extend(figures)
-    return result
 
 
 LOG_NAME = "reproduce-log.json"  # one entry per `dsmarl reproduce` that trained, in the budget dir

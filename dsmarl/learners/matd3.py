@@ -83,16 +83,7 @@ class MATD3:
         self.policy_delay = int(spec.policy_delay)
         self.target_noise = float(spec.target_noise)
 
-        low = np.broadcast_to(np.asarray(action_low, np.float32), (action_dim,)).copy()
-        high = np.broadcast_to(np.asarray(action_high, np.float32), (action_dim,)).copy()
-        if np.any(low >= high):
-            raise ValueError(f"action_low {low} must be below action_high {high}")
-        self.action_low, self.action_high = low, high
-        self._low = torch.as_tensor(low, device=self.device)
-        self._high = torch.as_tensor(high, device=self.device)
-        # tanh in [-1, 1] -> [low, high]
-        self._center = (self._high + self._low) / 2
-        self._half = (self._high - self._low) / 2
+        self._set_action_bounds(action_low, action_high)
 
         init_seed, smoothing_seed, self.np_rng = _seeds(seed)
         init = torch.Generator().manual_seed(init_seed)
@@ -110,28 +101,29 @@ class MATD3:
         self.critic_optimizer = torch.optim.Adam(
             self.critic.parameters(), lr=spec.critic_lr, fused=True
         )
-        self.cost_critic = (
-            CostCritic(
-                n_agents,
-                obs_dim,
-                action_dim,
-                hidden,
-                lr=sailr.cost_lr,
-                gamma=sailr.cost_gamma,
-                tau=spec.tau,
-                grad_clip=spec.grad_clip,
-                generator=init,
-                device=self.device,
-            )
-            if sailr is not None
-            else None
-        )
+        self.cost_critic = None if sailr is None else CostCritic(
+            n_agents, obs_dim, action_dim, hidden, lr=sailr.cost_lr, gamma=sailr.cost_gamma,
+            tau=spec.tau, grad_clip=spec.grad_clip, generator=init, device=self.device,
+        )  # fmt: skip
         self.smoothing_rng = torch.Generator(device=self.device).manual_seed(smoothing_seed)
         # _own_slot[i, 0, j, 0] = 1 where critic i's joint action takes agent i's own policy action
         eye = torch.eye(n_agents, device=self.device)
         self._own_slot = eye.view(n_agents, 1, n_agents, 1)
         self.critic_steps = 0
         self.actor_steps = 0
+
+    def _set_action_bounds(self, action_low, action_high) -> None:
+        dim = self.action_dim
+        low = np.broadcast_to(np.asarray(action_low, np.float32), (dim,)).copy()
+        high = np.broadcast_to(np.asarray(action_high, np.float32), (dim,)).copy()
+        if np.any(low >= high):
+            raise ValueError(f"action_low {low} must be below action_high {high}")
+        self.action_low, self.action_high = low, high
+        self._low = torch.as_tensor(low, device=self.device)
+        self._high = torch.as_tensor(high, device=self.device)
+        # tanh in [-1, 1] -> [low, high]
+        self._center = (self._high + self._low) / 2
+        self._half = (self._high - self._low) / 2
 
     # ----------------------------------------------------------------------------- acting
     def _policy(self, net: StackedMLP, obs: torch.Tensor) -> torch.Tensor:

@@ -50,8 +50,7 @@ def evaluate(
     """
     action_filter = getattr(action_filter, "for_new_environments", lambda: action_filter)()
     observe_done = getattr(action_filter, "observe_done", lambda done: None)
-    judged = np.zeros(len(categories), dtype=np.int64)
-    confirmed = np.zeros(len(categories), dtype=np.int64)
+    precision = PrecisionTally(categories, precision_steps)
     slots = min(episodes, MAX_EVAL_ENVS)
     quota = np.full(slots, episodes // slots) + (np.arange(slots) < episodes % slots)
     env = VecFlockingEnv.from_spec(env_spec.model_copy(update={"num_envs": slots}), seed=seed)
@@ -64,12 +63,7 @@ def evaluate(
         active = done_count < quota
         proposed = policy.act(observations, 0.0)
         filtered = action_filter(observations, proposed, mode, thresholds)
-        if precision_steps and filtered.unsafe is not None and filtered.unsafe[active].any():
-            crashed = _counterfactual_crashes(env, policy, proposed, precision_steps)
-            for c, category in enumerate(categories):
-                flagged = filtered.unsafe[:, :, c] & active[:, None]
-                judged[c] += int(flagged.sum())
-                confirmed[c] += int((flagged & crashed[category.event]).sum())
+        precision.count(env, policy, proposed, filtered.unsafe, active)
         result = env.step(filtered.applied, terminate=filtered.terminate)
         observe_done(result.done)
         returns += np.where(active, result.rewards.mean(axis=1), 0.0)
@@ -88,19 +82,39 @@ def evaluate(
         "episodes": int(episodes),
         **episode_rates(e, agent_steps, overridden_steps),
     }
-    if precision_steps and categories:
-        rates["shield_precision"] = {
-            "steps": precision_steps,
-            **{
-                category.name: {
-                    "judged_unsafe": int(judged[c]),
-                    "would_crash": int(confirmed[c]),
-                    "precision": float(confirmed[c] / judged[c]) if judged[c] else None,
-                }
-                for c, category in enumerate(categories)
-            },
-        }
+    if precision.enabled:
+        rates["shield_precision"] = precision.result()
     return rates
+
+
+class PrecisionTally:
+    """Per category: the shield's unsafe verdicts, and how many would have crashed within k steps."""
+
+    def __init__(self, categories: Sequence[Any], steps: int) -> None:
+        self.categories, self.steps = list(categories), steps
+        self.enabled = bool(steps and self.categories)
+        self.judged = np.zeros(len(self.categories), dtype=np.int64)
+        self.confirmed = np.zeros(len(self.categories), dtype=np.int64)
+
+    def count(self, env, policy, proposed, unsafe: np.ndarray | None, active: np.ndarray) -> None:
+        if not self.enabled or unsafe is None or not unsafe[active].any():
+            return
+        crashed = _counterfactual_crashes(env, policy, proposed, self.steps)
+        for c, category in enumerate(self.categories):
+            flagged = unsafe[:, :, c] & active[:, None]
+            self.judged[c] += int(flagged.sum())
+            self.confirmed[c] += int((flagged & crashed[category.event]).sum())
+
+    def result(self) -> dict[str, Any]:
+        per_category = {
+            category.name: {
+                "judged_unsafe": int(self.judged[c]),
+                "would_crash": int(self.confirmed[c]),
+                "precision": float(self.confirmed[c] / self.judged[c]) if self.judged[c] else None,
+            }
+            for c, category in enumerate(self.categories)
+        }
+        return {"steps": self.steps, **per_category}
 
 
 def _counterfactual_crashes(env, policy, proposed: np.ndarray, steps: int) -> dict[str, np.ndarray]:
