@@ -260,3 +260,16 @@ def test_a_copied_reproduction_reports_again_byte_for_byte(tmp_path: Path):
     assert "### Runs" in before and "Reproduction wall time" in before
     log = json.loads((clone / "runs" / "test" / "reproduce-log.json").read_text())
     assert log[-1]["runs_finished"] == 2 and log[-1]["wall_s"] > 0
+
+
+@pytest.mark.parametrize(
+    "recipe_path", sorted((HERE.parents[1] / "reproduce").glob("*.yaml")), ids=lambda p: p.stem
+)
+def test_every_shipped_recipe_loads_and_expands_at_every_budget(recipe_path: Path, tmp_path: Path):
+    from dsmarl.experiments.run_requests import expand
+
+    recipe = load_recipe(recipe_path)
+    for budget in recipe.budgets:
+        requests = expand(recipe, recipe_path, budget, tmp_path)
+        assert len(requests) == len(recipe.rows) * len(recipe.seeds)
+        assert len({r.run_dir for r in requests}) == len(requests)  # no two rows share a run
