@@ -3,7 +3,6 @@ directories, a corrupt checkpoint survived."""
 
 from __future__ import annotations
 
-import csv
 import json
 import os
 import shutil
@@ -17,16 +16,18 @@ import pytest
 from dsmarl.common.lock import DirectoryLock
 from dsmarl.spec import load_spec
 from dsmarl.training import RunFailed, RunInputError, train
+from dsmarl.training.metrics_log import WALL_TIME
+from dsmarl.training.run_dir import RunDir
 
 HERE = Path(__file__).resolve().parent
 TINY = HERE / "tiny-ds.yaml"
 
 
 def _rows(run: Path) -> list[dict]:
-    with open(run / "metrics.csv", newline="") as file:
-        rows = list(csv.DictReader(file))
+    """metrics.csv without its wall-time column (the one that differs between identical runs)."""
+    rows = RunDir(run).metric_rows()
     for row in rows:
-        row.pop("wall_time_s")
+        row.pop(WALL_TIME)
     return rows
 
 
