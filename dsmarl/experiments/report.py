@@ -21,6 +21,8 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from dsmarl.common.files import atomic_write_text, read_json
 from dsmarl.experiments.recipe import COLUMNS, RecipeSpec
 from dsmarl.experiments.report_format import (
@@ -36,6 +38,7 @@ from dsmarl.experiments.report_model import (
     _EXECUTION_SHIELD_KEYS,
     COLUMN_TITLES,
     EXTRA_COLUMNS,
+    INTERVENTION_WINDOWS,
     REPORT_FILES,
     REPORT_VERSION,
     Cell,
@@ -91,6 +94,7 @@ def _read_run(path: Path) -> tuple[SeedRun, dict[str, Any] | None]:
         result = run_dir.evaluation()
     except (OSError, ValueError) as error:
         return SeedRun(seed, str(path), "missing", f"unreadable eval.json: {error}"), None
+    result = {**result, "intervention": _intervention_early_and_late(run_dir)}
     run = SeedRun(
         seed,
         str(path),
@@ -103,6 +107,19 @@ def _read_run(path: Path) -> tuple[SeedRun, dict[str, Any] | None]:
         cpu=(manifest.get("machine") or {}).get("llvm_host_cpu"),
     )
     return run, result
+
+
+def _intervention_early_and_late(run_dir: RunDir) -> dict[str, float | None]:
+    """Mean intervention rate over the first and the last windows in intervene mode."""
+    rates = [
+        float(row["intervention_rate"])
+        for row in run_dir.metric_rows()
+        if row.get("mode") == "intervene" and row.get("intervention_rate")
+    ]
+    if not rates:
+        return {"early": None, "late": None}
+    k = INTERVENTION_WINDOWS
+    return {"early": float(np.mean(rates[:k])), "late": float(np.mean(rates[-k:]))}
 
 
 def _number(value: Any) -> float | None:

@@ -106,10 +106,12 @@ def _beyond_paper_section(report: Report) -> list[str]:
         "",
         "Every policy's final rates with its own execution-time shield and without any shield, "
         "and the plain-trained policies evaluated under the DS variant's final shield of the "
-        "same seed.",
+        "same seed. Intervention: the mean rate over the first and the last 10 windows of "
+        "intervene-mode training (a rate that rises at steady thresholds is a policy coming to "
+        "lean on its shield).",
         "",
         "| Algorithm | " + " | ".join(_EXTRA_TITLES) + " | seeds |",
-        "|---|---|---|---|---|---|",
+        "|" + "---|" * (len(_EXTRA_TITLES) + 2),
     ]
     for row in (*report.rows, *report.extra_rows):
         out.append(
@@ -182,6 +184,8 @@ _EXTRA_TITLES = (
     "unsafety, shielded",
     "success, unshielded",
     "unsafety, unshielded",
+    "intervention, early",
+    "intervention, late",
 )
 
 

@@ -9,13 +9,20 @@ from typing import Any, Literal
 from dsmarl.experiments.stats import Interval
 
 REPORT_VERSION = 1
-EXTRA_COLUMNS: tuple[str, ...] = ("unshielded_success", "unshielded_unsafety")
+EXTRA_COLUMNS: tuple[str, ...] = (
+    "unshielded_success",
+    "unshielded_unsafety",
+    "intervention_early",
+    "intervention_late",
+)
 COLUMN_TITLES = {
     "final_success": "Final success rate",
     "final_unsafety": "Final unsafety rate",
     "total_unsafety": "Total unsafety rate",
     "unshielded_success": "Final success, unshielded",
     "unshielded_unsafety": "Final unsafety, unshielded",
+    "intervention_early": "Intervention rate, first intervene windows",
+    "intervention_late": "Intervention rate, last intervene windows",
 }
 # Where each column's per-seed value lives in eval.json.
 _EVAL_KEYS = {
@@ -24,7 +31,12 @@ _EVAL_KEYS = {
     "total_unsafety": ("training", "total_unsafety_rate"),
     "unshielded_success": ("unshielded", "success_rate"),
     "unshielded_unsafety": ("unshielded", "unsafety_rate"),
+    # From metrics.csv, not eval.json (report.py adds them): a rising rate at steady thresholds
+    # is a policy coming to lean on its shield.
+    "intervention_early": ("intervention", "early"),
+    "intervention_late": ("intervention", "late"),
 }
+INTERVENTION_WINDOWS = 10  # the first and last this many windows of intervene mode
 # Execution-shield rows are a final evaluation only: no training, so no total unsafety.
 _EXECUTION_SHIELD_KEYS = {"final_success": "success_rate", "final_unsafety": "unsafety_rate"}
 REPORT_FILES = ("report.md", "report.csv", "report.json")

@@ -183,6 +183,13 @@ def _eval(run: Path) -> dict:
     return json.loads((run / "eval.json").read_text())
 
 
+def _intervention(run: Path) -> np.ndarray:
+    """metrics.csv's intervention rates over the intervene-mode windows."""
+    with open(run / "metrics.csv", newline="") as file:
+        rows = [row for row in csv.DictReader(file) if row["mode"] == "intervene"]
+    return np.array([float(row["intervention_rate"]) for row in rows])
+
+
 def test_collect_takes_each_column_from_eval_json(report, tiny_runs):
     row = report.row("DS-MADDPG")
     evals = [_eval(run) for run in tiny_runs]
@@ -192,6 +199,8 @@ def test_collect_takes_each_column_from_eval_json(report, tiny_runs):
         "total_unsafety": [e["training"]["total_unsafety_rate"] for e in evals],
         "unshielded_success": [e["unshielded"]["success_rate"] for e in evals],
         "unshielded_unsafety": [e["unshielded"]["unsafety_rate"] for e in evals],
+        "intervention_early": [float(np.mean(_intervention(run)[:10])) for run in tiny_runs],
+        "intervention_late": [float(np.mean(_intervention(run)[-10:])) for run in tiny_runs],
     }
     assert set(row.cells) == set(expected)
     for column, values in expected.items():
@@ -265,8 +274,8 @@ def test_write_report_files_parse(report, tmp_path):
     with open(tmp_path / "out" / "report.csv", newline="") as file:
         rows = list(csv.DictReader(file))
     assert tuple(rows[0]) == CSV_COLUMNS
-    # 8 rows x 5 columns + 2 execution-shield rows x 2 columns
-    assert len(rows) == 8 * 5 + 2 * 2
+    # 8 rows x 7 columns + 2 execution-shield rows x 2 columns
+    assert len(rows) == 8 * 7 + 2 * 2
     ds = next(r for r in rows if r["row"] == "DS-MADDPG" and r["column"] == "final_unsafety")
     cell = report.row("DS-MADDPG").cells["final_unsafety"]
     assert float(ds["mean"]) == cell.mean and float(ds["paper"]) == 0.043
