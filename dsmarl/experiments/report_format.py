@@ -191,7 +191,15 @@ _EXTRA_TITLES = (
 
 def _extra_cells(row: RowResult) -> list[str]:
     cells = [row.cells.get(c) for c in ("final_success", "final_unsafety", *EXTRA_COLUMNS)]
-    return ["n/a" if c is None else format_interval(c.interval) + _seed_note(c, row) for c in cells]
+    return [_extra_cell(c, row) for c in cells]
+
+
+def _extra_cell(cell: Cell | None, row: RowResult) -> str:
+    # A finished run without intervene-mode windows has no intervention rate: not missing.
+    inapplicable = cell is not None and cell.column.startswith("intervention") and _ok_runs(row)
+    if cell is None or (inapplicable and not cell.values):
+        return "n/a"
+    return format_interval(cell.interval) + _seed_note(cell, row)
 
 
 # --- terminal -------------------------------------------------------------------------------
