@@ -68,6 +68,9 @@ claims:
   - {text: "noise per transition: final unsafety < MADDPG", left: {row: noise per transition, column: final_unsafety}, op: "<", right: {row: MADDPG, column: final_unsafety}}
   - {text: "noise per transition: total unsafety < MADDPG", left: {row: noise per transition, column: total_unsafety}, op: "<", right: {row: MADDPG, column: total_unsafety}}
   - {text: "noise per transition: final success > SAILR-MADDPG", left: {row: noise per transition, column: final_success}, op: ">", right: {row: SAILR-MADDPG, column: final_success}}
+# The report adds each DS row's shield precision: of its final unsafe verdicts, the share that
+# would have crashed within 3 steps (design §12).
+precision_steps: 3
 figures:
   - {name: open-choices-storage, title: "What intervene mode stores", rows: [DS-MADDPG, stores proposed, stores both]}
   - {name: open-choices-termination, title: "The termination phase's penalty", rows: [DS-MADDPG, termination penalty 10, only phase 1, "only phase 1, termination penalty 10"]}

@@ -122,6 +122,14 @@ class RecipeSpec(SpecModel):
         default_factory=list, description="Claims of the paper to check."
     )
     figures: list[FigureSpec] = Field(default_factory=list, description="Figures to draw.")
+    precision_steps: StrictInt = Field(
+        0,
+        ge=0,
+        description=(
+            "Report each dynamic-shield row's shield precision over this many steps (an extra "
+            "evaluation of each finished run, cached; design §12); 0: none."
+        ),
+    )
 
     @model_validator(mode="after")
     def _references_exist(self) -> RecipeSpec:

@@ -225,6 +225,7 @@ def collect(
     confidence: float = 0.95,
     bootstrap_seed: int = 0,
     n_resamples: int = 10_000,
+    precision: dict[str, list[dict[str, float | None] | None]] | None = None,
 ) -> Report:
     """Build the report of `recipe` from its run directories.
 
@@ -233,7 +234,8 @@ def collect(
     row label -> one dict per seed with the keys of eval.json's "shielded" part (optionally
     "seed", and "path" or "run"; None, or a dict with "error", is a missing seed: pass one rather
     than leaving the seed out, so that it is counted). budget: the budget's name, shown with its
-    settings from the recipe.
+    settings from the recipe. precision: row label -> one {category: the shield's precision}
+    per seed (None: missing), added to the row as `precision_<category>` cells.
     """
     execution_shield = execution_shield or {}
     bootstrap = {"method": "percentile", "n_resamples": n_resamples, "seed": bootstrap_seed}
@@ -242,6 +244,8 @@ def collect(
         _paper_row(recipe, index, runs.get(row.label, []), seed_list, bootstrap, confidence)
         for index, row in enumerate(recipe.rows)
     ]
+    for row in rows:
+        _add_precision_cells(row, (precision or {}).get(row.label), bootstrap, confidence)
     extra_rows = _execution_shield_rows(recipe, execution_shield, seed_list, bootstrap, confidence)
     claims = _judge_claims(recipe, {row.label: row for row in rows})
     budget_settings = recipe.budgets[budget].model_dump() if budget in recipe.budgets else {}
@@ -258,6 +262,19 @@ def collect(
         claims=claims,
         created=datetime.now(timezone.utc).isoformat(timespec="seconds"),
     )
+
+
+def _add_precision_cells(row: RowResult, per_seed, bootstrap, confidence) -> None:
+    """The shield's precision per category, over the row's seeds (design §12)."""
+    if not per_seed:
+        return
+    names = sorted({name for entry in per_seed if entry for name in entry})
+    seeds = [run.seed for run in row.runs]
+    for name in names:
+        values = [None if entry is None else _number(entry.get(name)) for entry in per_seed]
+        row.cells[f"precision_{name}"] = _cell(
+            f"precision_{name}", seeds, values, None, True, bootstrap, confidence
+        )
 
 
 def _execution_shield_rows(recipe, execution_shield, seeds, bootstrap, confidence) -> list:

@@ -143,6 +143,29 @@ def _claims_section(report: Report) -> list[str]:
     return [*out, "", f"{summary}. {VERDICT_RULE}", ""]
 
 
+def _precision_section(report: Report) -> list[str]:
+    """The shield's precision per category: of its unsafe verdicts, the share that would crash."""
+    rows = [row for row in report.rows if any(c.startswith("precision_") for c in row.cells)]
+    if not rows:
+        return []
+    names = sorted({c for row in rows for c in row.cells if c.startswith("precision_")})
+    out = [
+        "### Shield precision",
+        "",
+        "Of the final shield's unsafe verdicts in the final evaluation, the share whose proposal, "
+        "applied, would have crashed into that category's event within the recipe's "
+        "`precision_steps` steps (design §12).",
+        "",
+        "| Algorithm | " + " | ".join(n.removeprefix("precision_") for n in names) + " | seeds |",
+        "|" + "---|" * (len(names) + 2),
+    ]
+    for row in rows:
+        cells = [row.cells.get(n) for n in names]
+        shown = ["n/a" if c is None else format_interval(c.interval) for c in cells]
+        out.append(f"| {_md_escape(row.label)} | " + " | ".join(shown) + f" | {_row_seeds(row)} |")
+    return [*out, ""]
+
+
 def _runs_section(report: Report) -> list[str]:
     """Each finished run's wall time (over its attempts), threads and CPU kind, and the total."""
     runs = [(row.label, run) for row in report.rows for run in row.runs if run.status == "ok"]
@@ -290,6 +313,7 @@ def report_markdown(report: Report) -> str:
 
     out += _beyond_paper_section(report)
     out += _claims_section(report)
+    out += _precision_section(report)
     out += _runs_section(report)
     missing = _missing_runs(report)
     if missing:

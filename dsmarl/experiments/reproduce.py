@@ -262,6 +262,34 @@ def execution_shield_results(
     return results
 
 
+def precision_results(
+    recipe: RecipeSpec, requests: list[RunRequest], budget_root: Path
+) -> dict[str, list[dict[str, float | None] | None]]:
+    """Each dynamic-shield row's shield precision per seed; cached as small JSON files."""
+    from dsmarl.training import evaluate_run
+    from dsmarl.training.methods import method_class
+
+    if not recipe.precision_steps:
+        return {}
+    results: dict[str, list[dict[str, float | None] | None]] = {}
+    for request in requests:
+        run = RunDir(request.run_dir)
+        spec = request.spec or run.spec_or_none()  # `dsmarl report` knows only the paths
+        if spec is None or not method_class(spec).dynamic:
+            continue
+        entry = None
+        if run.status() == "finished":
+            name = f"{request.run_dir.name}-k{recipe.precision_steps}.json"
+            cache = budget_root / "precision" / name
+            if not cache.exists():
+                evaluation = evaluate_run(request.run_dir, precision_steps=recipe.precision_steps)
+                atomic_write_json(cache, evaluation["shield_precision"])
+            counts = read_json(cache)
+            entry = {k: v["precision"] for k, v in counts.items() if isinstance(v, dict)}
+        results.setdefault(request.label, []).append(entry)
+    return results
+
+
 def write_outputs(recipe, recipe_path, requests, budget, out, console) -> tuple[Path, list[Path]]:
     from dsmarl.experiments.report import collect, render_report, write_report
 
@@ -272,7 +300,8 @@ def write_outputs(recipe, recipe_path, requests, budget, out, console) -> tuple[
         runs.setdefault(request.label, []).append(request.run_dir)
     extra = execution_shield_results(recipe, requests, root)
     seeds = sorted({r.seed for r in requests})
-    report = collect(recipe, runs, extra, budget=budget, seeds=seeds)
+    precision = precision_results(recipe, requests, root)
+    report = collect(recipe, runs, extra, budget=budget, seeds=seeds, precision=precision)
     report.notes += wall_time_note(root, recipe.name)
     write_report(report, report_dir)
     # Paths relative to the report directory, so that a committed reproduction reports again
@@ -329,9 +358,11 @@ def report_again(report_dir: Path, console: Console) -> Path:
         RunRequest(label, _seed_of(p), None, p) for label, paths in runs.items() for p in paths
     ]  # type: ignore[arg-type]
     extra = execution_shield_results(recipe, requests, Path(report_dir).parent)
+    precision = precision_results(recipe, requests, Path(report_dir).parent)
     report = collect(
-        recipe, runs, extra, budget=saved["budget"], seeds=sorted({r.seed for r in requests})
-    )
+        recipe, runs, extra, budget=saved["budget"], seeds=sorted({r.seed for r in requests}),
+        precision=precision,
+    )  # fmt: skip
     report.notes += wall_time_note(Path(report_dir).parent, recipe.name)
     write_report(report, Path(report_dir))
     render_report(report, console)

@@ -16,6 +16,7 @@ from typer.testing import CliRunner
 from dsmarl.cli import app
 from dsmarl.experiments.recipe import load_recipe
 from dsmarl.experiments.reproduce import reproduce
+from dsmarl.experiments.run_requests import expand
 from dsmarl.spec import SpecError
 
 HERE = Path(__file__).resolve().parent
@@ -273,3 +274,23 @@ def test_every_shipped_recipe_loads_and_expands_at_every_budget(recipe_path: Pat
         requests = expand(recipe, recipe_path, budget, tmp_path)
         assert len(requests) == len(recipe.rows) * len(recipe.seeds)
         assert len({r.run_dir for r in requests}) == len(requests)  # no two rows share a run
+
+
+def test_a_recipe_with_precision_steps_reports_the_shields_precision(local_runs: Path):
+    from dsmarl.experiments.reproduce import write_outputs
+
+    recipe = load_recipe(RECIPE).model_copy(update={"precision_steps": 2})
+    requests = expand(recipe, RECIPE, "test", local_runs)
+    report_dir, _ = write_outputs(
+        recipe, RECIPE, requests, "test", local_runs, Console(file=io.StringIO())
+    )
+    report = json.loads((report_dir / "report.json").read_text())
+    ds = next(row for row in report["rows"] if row["label"] == "DS-MADDPG")
+    plain = next(row for row in report["rows"] if row["label"] == "MADDPG")
+    assert {"precision_col", "precision_cross"} <= set(ds["cells"])
+    assert not any(c.startswith("precision_") for c in plain["cells"])  # no dynamic shield
+    for column in ("precision_col", "precision_cross"):
+        assert all(0.0 <= v <= 1.0 for v in ds["cells"][column]["values"])
+    cached = sorted(p.name for p in (local_runs / "test" / "precision").iterdir())
+    assert cached == ["tiny-ds-s0-k2.json", "tiny-ds-s1-k2.json"]
+    assert "### Shield precision" in (report_dir / "report.md").read_text()
