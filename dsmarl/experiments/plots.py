@@ -164,6 +164,21 @@ def _smoothing_note(
     return f" (running mean over {prefix}{max(spans):,} episodes)"
 
 
+def _legend_below(figure: Figure, axes_row) -> None:
+    """Every row once (from whichever panel has it), the phase boundary's entry last."""
+    unique: dict[str, object] = {}
+    for axes in axes_row:
+        for handle, label in zip(*axes.get_legend_handles_labels(), strict=True):
+            unique.setdefault(label, handle)
+    if "phase boundary" in unique:
+        unique["phase boundary"] = unique.pop("phase boundary")
+    if unique:
+        figure.legend(
+            unique.values(), unique.keys(), loc="outside lower center",
+            ncol=min(len(unique), 4), frameon=False,
+        )  # fmt: skip
+
+
 def _panel_figure(
     curves: Mapping[str, Sequence[Path]],
     out_path_stem: str | Path,
@@ -188,13 +203,14 @@ def _panel_figure(
         for axes, (column, ylabel, panel_title), unit in zip(
             axes_list[0], panels, unit_range, strict=True
         ):
-            top = 0.0
+            top = bottom = 0.0
             for index, (label, runs) in enumerate(metrics.items()):
                 x, mean, low, high = aggregate(runs, column, smooth)
                 if x.size == 0:
                     continue
                 _draw_series(axes, x, mean, low, high, index, label)
                 largest, top = max(largest, float(x[-1])), max(top, float(np.nanmax(high)))
+                bottom = min(bottom, float(np.nanmin(low)))  # a threshold without a floor
             _draw_boundaries(axes, boundaries)
             axes.set_xlabel(xlabel)
             axes.set_ylabel(ylabel)
@@ -202,26 +218,12 @@ def _panel_figure(
             # Rates fill [0, 1] when they can; a low unsafety curve gets room to show its shape.
             # The bottom sits a little below 0 so that a line at exactly 0 stays visible.
             height = max(1.0, top) if unit else min(max(top * 1.1, 0.05), max(1.0, top))
-            axes.set_ylim(-0.03 * height, height * 1.03)
+            axes.set_ylim(min(-0.03 * height, bottom * 1.05), height * 1.03)
             axes.set_xlim(left=0)
             axes.grid(True, linewidth=0.4, alpha=0.5)
         for axes in axes_list[0]:
             axes.xaxis.set_major_formatter(_episodes_formatter(largest))
-        unique: dict[str, object] = {}  # every row once (from whichever panel has it)
-        for axes in axes_list[0]:
-            for handle, label in zip(*axes.get_legend_handles_labels(), strict=True):
-                unique.setdefault(label, handle)
-        # The boundary's entry goes last, after the rows in their given order.
-        if "phase boundary" in unique:
-            unique["phase boundary"] = unique.pop("phase boundary")
-        if unique:
-            figure.legend(
-                unique.values(),
-                unique.keys(),
-                loc="outside lower center",
-                ncol=min(len(unique), 4),
-                frameon=False,
-            )
+        _legend_below(figure, axes_list[0])
         if title:
             figure.suptitle(title)
         return _save(figure, out_path_stem)

@@ -152,3 +152,18 @@ def test_plot_runs_groups_by_spec_name(curves, tmp_path):
         for ext in ("png", "pdf")
     )
     assert all(path.stat().st_size > 0 for path in paths)
+
+
+def test_a_threshold_below_zero_stays_in_view(tmp_path: Path, monkeypatch):
+    """With `minimum: null` a threshold can go negative; the axis must not hide it."""
+    import dsmarl.experiments.plots as plots
+
+    run = make_run(tmp_path, "ds-maddpg.yaml", 0, windows=600)  # th falls to 0.8 - 1.2 = -0.4
+    figures = []
+    real_save = plots._save
+    monkeypatch.setattr(
+        plots, "_save", lambda figure, stem: figures.append(figure) or real_save(figure, stem)
+    )
+    plot_thresholds({"DS-MADDPG": [run]}, tmp_path / "thresholds")
+    bottoms = [axes.get_ylim()[0] for axes in figures[0].axes if axes.get_ylabel() == "threshold"]
+    assert len(bottoms) == 2 and all(bottom <= -0.4 for bottom in bottoms)
