@@ -45,6 +45,7 @@ __all__ = [
     "plot_figure",
     "plot_runs",
     "plot_shield_rates",
+    "plot_shield_reliance",
     "plot_thresholds",
     "read_metrics",
     "read_spec",
@@ -318,6 +319,36 @@ def plot_shield_rates(
     return _panel_figure(shielded, out_path_stem, title, panels, boundaries, smooth, (False, False))
 
 
+def plot_shield_reliance(
+    curves: Mapping[str, Sequence[Path]],
+    out_path_stem: str | Path,
+    title: str = "The greedy policy with and without its shield",
+    phase_boundary: Boundary = "auto",
+) -> list[Path]:
+    """The periodic greedy evaluation, shielded and unshielded on the same episodes (design §10):
+    where the two success curves part, the policy has come to lean on its shield.
+
+    Rows without a shield are left out; returns [] when no row has one (or no run logged the
+    unshielded evaluation).
+    """
+    shielded = _rows_with(curves, lambda spec: method_class(spec).shielded)
+    column = "eval_unshielded_success_rate"
+    has_column = any(
+        np.isfinite(read_metrics(run).get(column, np.zeros(0))).any()
+        for runs in shielded.values()
+        for run in runs
+    )
+    if not has_column:
+        return []
+    panels = [
+        ("eval_success_rate", "success rate", "Success, with its shield"),
+        ("eval_unshielded_success_rate", "success rate", "Success, without its shield"),
+        ("eval_unshielded_unsafety_rate", "unsafety rate", "Unsafety, without its shield"),
+    ]
+    boundaries = _resolve_boundaries(shielded, phase_boundary)
+    return _panel_figure(shielded, out_path_stem, title, panels, boundaries, 1, (True, True, True))
+
+
 def plot_runs(
     run_dirs: Sequence[str | Path], out_dir: str | Path, smooth: int | Literal["auto"] = "auto"
 ) -> list[Path]:
@@ -334,4 +365,5 @@ def plot_runs(
     paths = plot_figure(groups, out_dir / "curves", "Training curves", smooth=smooth)
     paths += plot_thresholds(groups, out_dir / "thresholds")
     paths += plot_shield_rates(groups, out_dir / "shield-rates", smooth=smooth)
+    paths += plot_shield_reliance(groups, out_dir / "shield-reliance")
     return paths

@@ -316,7 +316,12 @@ def write_outputs(recipe, recipe_path, requests, budget, out, console) -> tuple[
 
 def write_figures(recipe: RecipeSpec, requests: list[RunRequest], out_dir: Path) -> list[Path]:
     """The recipe's figures from its runs' metrics.csv (rows without finished runs are left out)."""
-    from dsmarl.experiments.plots import plot_figure, plot_shield_rates, plot_thresholds
+    from dsmarl.experiments.plots import (
+        plot_figure,
+        plot_shield_rates,
+        plot_shield_reliance,
+        plot_thresholds,
+    )
 
     runs: dict[str, list[Path]] = {}
     for request in requests:
@@ -331,6 +336,7 @@ def write_figures(recipe: RecipeSpec, requests: list[RunRequest], out_dir: Path)
         figures += plot_figure(curves, stem, figure.title)
         figures += plot_thresholds(curves, Path(out_dir) / f"{figure.name}-thresholds")
         figures += plot_shield_rates(curves, Path(out_dir) / f"{figure.name}-shield")
+        figures += plot_shield_reliance(curves, Path(out_dir) / f"{figure.name}-reliance")
     return figures
 
 

@@ -167,3 +167,26 @@ def test_a_threshold_below_zero_stays_in_view(tmp_path: Path, monkeypatch):
     plot_thresholds({"DS-MADDPG": [run]}, tmp_path / "thresholds")
     bottoms = [axes.get_ylim()[0] for axes in figures[0].axes if axes.get_ylabel() == "threshold"]
     assert len(bottoms) == 2 and all(bottom <= -0.4 for bottom in bottoms)
+
+
+def test_shield_reliance_draws_the_periodic_evaluation_with_and_without_the_shield(tmp_path: Path):
+    from dsmarl.experiments.plots import plot_shield_reliance
+
+    ds = make_run(tmp_path, "ds-maddpg.yaml", 0, windows=40)
+    plain = make_run(tmp_path, "maddpg.yaml", 0, windows=40)
+    assert plot_shield_reliance({"DS-MADDPG": [ds]}, tmp_path / "none") == []  # no such column
+    with open(ds / "metrics.csv", newline="") as file:
+        rows = list(csv.DictReader(file))
+    for row in rows:
+        if int(row["window"]) % 20 == 0:
+            row.update(eval_success_rate="0.8", eval_unsafety_rate="0.1",
+                       eval_unshielded_success_rate="0.1", eval_unshielded_unsafety_rate="0.9")  # fmt: skip
+    with open(ds / "metrics.csv", "w", newline="") as file:
+        writer = csv.DictWriter(file, fieldnames=list(rows[0]), lineterminator="\n")
+        writer.writeheader()
+        writer.writerows(rows)
+    paths = plot_shield_reliance({"DS-MADDPG": [ds], "MADDPG": [plain]}, tmp_path / "reliance")
+    assert sorted(p.suffix for p in paths) == [".pdf", ".png"]
+    x, mean, _, _ = aggregate([read_metrics(ds)], "eval_unshielded_success_rate")
+    np.testing.assert_allclose(x, [10_000, 20_000])  # only the evaluated windows
+    np.testing.assert_allclose(mean, [0.1, 0.1])
