@@ -97,7 +97,11 @@ def plan_reproduction(
     jobs = max(1, min(jobs or cores, len(todo) or 1))
     threads = threads or default_threads(jobs, cores)
     rate, source = _seconds_per_episode(unique)
-    episodes = sum(r.spec.total_episodes for r in todo)
+    # An unfinished run resumes at its last window (at most a checkpoint's worth is redone).
+    episodes = sum(
+        r.spec.total_episodes - RunDir(r.run_dir).windows_written() * r.spec.shield.window
+        for r in todo
+    )
     estimate = episodes * rate / jobs if todo else 0.0
     plan = Plan(budget, unique, todo, len(unique) - len(selected), jobs, threads, estimate, source)
     return plan, plans
