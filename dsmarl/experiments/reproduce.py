@@ -20,7 +20,13 @@ from dsmarl.common.lock import DirectoryLock, DirectoryLocked
 from dsmarl.experiments.executors import Outcome, default_threads, pending, run_local, run_ray
 from dsmarl.experiments.overview import RunOverview
 from dsmarl.experiments.recipe import TARGETS, RecipeSpec, find_recipe, load_recipe
-from dsmarl.experiments.run_requests import RunRequest, budget_dir, expand, slug
+from dsmarl.experiments.run_requests import (
+    RunRequest,
+    budget_dir,
+    expand,
+    refuse_runs_of_other_specs,
+    slug,
+)
 from dsmarl.training.manifest import git_commit, now
 from dsmarl.training.run_dir import RunDir
 
@@ -91,6 +97,7 @@ def plan_reproduction(
                 f"--rows: no row {', '.join(map(repr, unknown))}; the rows are "
                 + ", ".join(map(repr, sorted(known)))
             )
+    refuse_runs_of_other_specs(unique)
     selected = [r for r in unique if rows is None or r.label in rows]
     todo = pending(selected)
     cores = free_cores()

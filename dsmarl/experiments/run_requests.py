@@ -9,6 +9,7 @@ from pathlib import Path
 from dsmarl.experiments.recipe import RecipeSpec, spec_path
 from dsmarl.spec import ExperimentSpec, SpecError, SpecIssue
 from dsmarl.training import prepare_spec
+from dsmarl.training.run_dir import RunDir
 
 
 @dataclass(frozen=True)
@@ -65,6 +66,52 @@ def expand(
             run_dir = budget_dir(out, budget) / f"{path.stem}-s{seed}"
             requests.append(RunRequest(row.label, seed, spec, run_dir))
     return requests
+
+
+def refuse_runs_of_other_specs(requests: list[RunRequest]) -> None:
+    """ValueError where a request's run directory already holds a run of another spec.
+
+    Without this a finished run made before a default changed would be skipped as done and
+    reported as the row's, numbers of a spec the recipe no longer asks for.
+    """
+    stale = []
+    for request in requests:
+        run = RunDir(request.run_dir)
+        if not run.is_run():
+            continue
+        held = run.spec_or_none()
+        if held is None:
+            stale.append(f"{run} (its spec.yaml cannot be read)")
+        elif held != request.spec:
+            stale.append(f"{run} ({'; '.join(spec_differences(held, request.spec))})")
+    if stale:
+        raise ValueError(
+            "these run directories hold runs of another spec than the recipe's: "
+            + ", ".join(stale)
+            + "; move them away (or choose another --out) and run again"
+        )
+
+
+def spec_differences(held: ExperimentSpec, wanted: ExperimentSpec, limit: int = 3) -> list[str]:
+    """The first `limit` fields whose values differ, as 'field: A there, B in the recipe'."""
+    there, here = _flat(held.model_dump(mode="json")), _flat(wanted.model_dump(mode="json"))
+    keys = [k for k in dict.fromkeys([*there, *here]) if there.get(k) != here.get(k)]
+    shown = [f"{k}: {there.get(k)!r} there, {here.get(k)!r} in the recipe" for k in keys[:limit]]
+    return shown + ([f"and {len(keys) - limit} more"] if len(keys) > limit else [])
+
+
+def _flat(value, prefix: str = "") -> dict[str, object]:
+    if isinstance(value, dict):
+        return {
+            k: v for key, item in value.items() for k, v in _flat(item, f"{prefix}{key}.").items()
+        }
+    if isinstance(value, list):
+        return {
+            k: v
+            for i, item in enumerate(value)
+            for k, v in _flat(item, f"{prefix[:-1]}[{i}].").items()
+        }
+    return {prefix[:-1]: value}
 
 
 def _apply_budget(spec: ExperimentSpec, plan) -> ExperimentSpec:

@@ -236,6 +236,25 @@ def test_dry_run_prints_the_plan_and_trains_nothing(tmp_path: Path):
     assert not any(tmp_path.iterdir())
 
 
+def test_a_finished_run_of_another_spec_is_refused_not_reported_as_the_rows(
+    local_runs: Path, tmp_path: Path
+):
+    """A default changed after a run finished: the old run must not pass for the new spec's."""
+    import shutil
+
+    shutil.copytree(local_runs / "test" / "tiny-ds-s0", tmp_path / "test" / "tiny-maddpg-s0")
+    before = (tmp_path / "test" / "tiny-maddpg-s0" / "metrics.csv").read_bytes()
+    result = CliRunner().invoke(
+        app, ["reproduce", str(RECIPE), "--budget", "test", "--out", str(tmp_path), "--jobs", "1"]
+    )
+    assert result.exit_code == 2, result.output
+    message = " ".join(result.output.split())
+    assert "tiny-maddpg-s0" in message and "hold runs of another spec" in message
+    assert "shield.kind: 'dynamic' there, 'none' in the recipe" in message
+    assert sorted(p.name for p in (tmp_path / "test").iterdir()) == ["tiny-maddpg-s0"]
+    assert (tmp_path / "test" / "tiny-maddpg-s0" / "metrics.csv").read_bytes() == before
+
+
 def test_a_copied_reproduction_reports_again_byte_for_byte(tmp_path: Path):
     """As a committed reproduction in a fresh clone elsewhere: runs.json's paths are relative."""
     import shutil
