@@ -82,7 +82,7 @@ def refuse_runs_of_other_specs(requests: list[RunRequest]) -> None:
         held = run.spec_or_none()
         if held is None:
             stale.append(f"{run} (its spec.yaml cannot be read)")
-        elif held != request.spec:
+        elif not held.same_experiment(request.spec):
             stale.append(f"{run} ({'; '.join(spec_differences(held, request.spec))})")
     if stale:
         raise ValueError(
@@ -95,7 +95,9 @@ def refuse_runs_of_other_specs(requests: list[RunRequest]) -> None:
 def spec_differences(held: ExperimentSpec, wanted: ExperimentSpec, limit: int = 3) -> list[str]:
     """The first `limit` fields whose values differ, as 'field: A there, B in the recipe'."""
     there, here = _flat(held.model_dump(mode="json")), _flat(wanted.model_dump(mode="json"))
-    keys = [k for k in dict.fromkeys([*there, *here]) if there.get(k) != here.get(k)]
+    keys = [
+        k for k in dict.fromkeys([*there, *here]) if k != "name" and there.get(k) != here.get(k)
+    ]
     shown = [f"{k}: {there.get(k)!r} there, {here.get(k)!r} in the recipe" for k in keys[:limit]]
     return shown + ([f"and {len(keys) - limit} more"] if len(keys) > limit else [])
 

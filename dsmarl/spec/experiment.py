@@ -164,3 +164,7 @@ class ExperimentSpec(SpecModel):
     @property
     def total_episodes(self) -> int:
         return self.phases.total_episodes
+
+    def same_experiment(self, other: ExperimentSpec) -> bool:
+        """Equal in every field but `name`, a label that changes no number (design §9)."""
+        return self.model_copy(update={"name": other.name}) == other

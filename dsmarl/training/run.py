@@ -150,7 +150,7 @@ def _existing_run(run: RunDir, spec_text: str, resume: bool) -> bool:
         raise RunInputError(
             f"{run} already holds a run; pass --resume to continue it, or choose another --out"
         )
-    if run.spec() != load_spec_text(spec_text):
+    if not run.spec().same_experiment(load_spec_text(spec_text)):
         raise RunInputError(
             f"{run} was started with a different spec (or seed or scale); it cannot be resumed with this one"
         )

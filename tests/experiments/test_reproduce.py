@@ -255,6 +255,22 @@ def test_a_finished_run_of_another_spec_is_refused_not_reported_as_the_rows(
     assert (tmp_path / "test" / "tiny-maddpg-s0" / "metrics.csv").read_bytes() == before
 
 
+def test_a_finished_run_whose_spec_differs_only_in_name_counts_as_the_rows(
+    local_runs: Path, tmp_path: Path
+):
+    import shutil
+
+    run = tmp_path / "test" / "tiny-maddpg-s0"
+    shutil.copytree(local_runs / "test" / "tiny-maddpg-s0", run)
+    spec = run / "spec.yaml"
+    spec.write_text(spec.read_text().replace("name: tiny-maddpg", "name: renamed", 1))
+    result = CliRunner().invoke(
+        app, ["reproduce", str(RECIPE), "--budget", "test", "--out", str(tmp_path), "--dry-run"]
+    )
+    assert result.exit_code == 0, result.output
+    assert "1 finished, 3 to train" in result.output
+
+
 def test_a_copied_reproduction_reports_again_byte_for_byte(tmp_path: Path):
     """As a committed reproduction in a fresh clone elsewhere: runs.json's paths are relative."""
     import shutil

@@ -162,3 +162,19 @@ def test_schema_is_json_schema_with_a_description_on_every_field():
     jsonschema.validate(
         json.loads(ExperimentSpec(spec_version=1, name="x").model_dump_json()), schema
     )
+
+
+def test_the_name_is_the_only_field_same_experiment_ignores():
+    """A renamed spec is the same experiment (a reused run's name may differ); any other field is not."""
+    spec = load_spec(Path(__file__).resolve().parents[2] / "specs/flocking/sailr-maddpg.yaml")
+    renamed = spec.model_copy(update={"name": "sailr-maddpg-eta0.1"})
+    assert renamed != spec and renamed.same_experiment(spec) and spec.same_experiment(renamed)
+    other_eta = spec.model_copy(
+        update={
+            "shield": spec.shield.model_copy(
+                update={"sailr": spec.shield.sailr.model_copy(update={"eta": 0.03})}
+            )
+        }
+    )
+    assert not other_eta.same_experiment(spec)
+    assert not spec.model_copy(update={"seed": 1}).same_experiment(spec)
