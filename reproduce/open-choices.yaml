@@ -5,6 +5,17 @@
 # DS-MADDPG runs are evaluated again with the conservative choice.
 # `dsmarl reproduce open-choices --budget quick`; at the paper budget, train the variants that
 # change the most with `--rows`.
+#
+# Which variants go to the paper budget, the rule fixed after the quick runs and before any
+# paper-budget variant: a DS-MADDPG variant's change is the sum, over final success, final
+# unsafety and total unsafety, of |its mean - DS-MADDPG's mean| at the quick budget; a choice's
+# change is its largest variant's; the two choices with the largest change go, each with that
+# variant. Quick (docs/results/quick/open-choices/report.md): stores both 0.512, stores
+# proposed 0.418, noise per transition 0.124, termination penalty 10 0.087; so
+# intervene_stores (stores both) and the noise's decay unit (noise per transition):
+#   dsmarl reproduce open-choices --budget paper --rows "stores both,noise per transition"
+# The final shield's thresholds need no training (the conservative row evaluates Table I's
+# DS-MADDPG runs again).
 recipe_version: 1
 name: open-choices
 description: DS-MADDPG under each choice the paper leaves open, one at a time (design §12).
