@@ -16,7 +16,9 @@ and so is the verdict of a claim that needs it.
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Sequence
+from dataclasses import replace
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
@@ -318,6 +320,7 @@ def _judge_claims(recipe: RecipeSpec, by_label: dict[str, RowResult]) -> list[Cl
 def write_report(report: Report, out_dir: str | Path) -> list[Path]:
     """Write report.md, report.csv and report.json into `out_dir`; return their paths."""
     out_dir = Path(out_dir)
+    report = _with_paths_relative_to(report, out_dir)
     texts = {
         "report.md": report_markdown(report),
         "report.csv": report_csv(report),
@@ -328,6 +331,21 @@ def write_report(report: Report, out_dir: str | Path) -> list[Path]:
         atomic_write_text(out_dir / name, text)
         paths.append(out_dir / name)
     return paths
+
+
+def _with_paths_relative_to(report: Report, out_dir: Path) -> Report:
+    """The report with each run's path relative to `out_dir`: a committed report.json then
+    names no directory of the machine that made it, and reads the same from any clone."""
+
+    def relative(run: SeedRun) -> SeedRun:
+        if run.path is None:
+            return run
+        return replace(run, path=os.path.relpath(Path(run.path).resolve(), out_dir.resolve()))
+
+    def rows(results: list[RowResult]) -> list[RowResult]:
+        return [replace(row, runs=[relative(run) for run in row.runs]) for row in results]
+
+    return replace(report, rows=rows(report.rows), extra_rows=rows(report.extra_rows))
 
 
 def load_report(path: str | Path) -> Report:

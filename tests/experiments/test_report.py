@@ -283,6 +283,21 @@ def test_write_report_files_parse(report, tmp_path):
     missing = next(r for r in rows if r["row"] == "MATD3" and r["column"] == "final_success")
     assert missing["mean"] == "" and missing["n_seeds"] == "0"
     back = load_report(tmp_path / "out")
+    # Paths are stored relative to the report directory, so a committed report names no
+    # directory of the machine that made it; they lead to the same runs.
+    pairs = [
+        (a, b)
+        for r, s in zip(report.rows, back.rows, strict=True)
+        for a, b in zip(r.runs, s.runs, strict=True)
+    ]
+    assert any(a.path for a, _ in pairs)
+    for original, stored in pairs:
+        if original.path is None:
+            assert stored.path is None
+            continue
+        assert not Path(stored.path).is_absolute()
+        assert (tmp_path / "out" / stored.path).resolve() == Path(original.path).resolve()
+        stored.path = original.path
     assert back.to_json() == report.to_json()
 
 
