@@ -94,10 +94,9 @@ def refuse_runs_of_other_specs(requests: list[RunRequest]) -> None:
 
 def spec_differences(held: ExperimentSpec, wanted: ExperimentSpec, limit: int = 3) -> list[str]:
     """The first `limit` fields whose values differ, as 'field: A there, B in the recipe'."""
-    there, here = _flat(held.model_dump(mode="json")), _flat(wanted.model_dump(mode="json"))
-    keys = [
-        k for k in dict.fromkeys([*there, *here]) if k != "name" and there.get(k) != here.get(k)
-    ]
+    there = _flat(held.numbers_only().model_dump(mode="json"))
+    here = _flat(wanted.numbers_only().model_dump(mode="json"))
+    keys = [k for k in dict.fromkeys([*there, *here]) if there.get(k) != here.get(k)]
     shown = [f"{k}: {there.get(k)!r} there, {here.get(k)!r} in the recipe" for k in keys[:limit]]
     return shown + ([f"and {len(keys) - limit} more"] if len(keys) > limit else [])
 

@@ -166,5 +166,15 @@ class ExperimentSpec(SpecModel):
         return self.phases.total_episodes
 
     def same_experiment(self, other: ExperimentSpec) -> bool:
-        """Equal in every field but `name`, a label that changes no number (design §9)."""
-        return self.model_copy(update={"name": other.name}) == other
+        """Equal in every field that changes a number (design §9)."""
+        return self.numbers_only() == other.numbers_only()
+
+    def numbers_only(self) -> ExperimentSpec:
+        """This spec without what changes no number: its `name` (a label), and SAILR's settings
+        where the shield is not SAILR's (a resolved spec records them for every kind)."""
+        from dsmarl.spec.shield import SailrSpec
+
+        update: dict = {"name": "-"}
+        if self.shield.kind != "sailr":
+            update["shield"] = self.shield.model_copy(update={"sailr": SailrSpec()})
+        return self.model_copy(update=update)

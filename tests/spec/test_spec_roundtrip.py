@@ -164,17 +164,31 @@ def test_schema_is_json_schema_with_a_description_on_every_field():
     )
 
 
-def test_the_name_is_the_only_field_same_experiment_ignores():
-    """A renamed spec is the same experiment (a reused run's name may differ); any other field is not."""
+def test_a_renamed_spec_is_the_same_experiment_and_another_eta_is_not():
+    """A reused run's name may differ from the row's spec; a setting that changes numbers may not."""
     spec = load_spec(Path(__file__).resolve().parents[2] / "specs/flocking/sailr-maddpg.yaml")
     renamed = spec.model_copy(update={"name": "sailr-maddpg-eta0.1"})
     assert renamed != spec and renamed.same_experiment(spec) and spec.same_experiment(renamed)
     other_eta = spec.model_copy(
         update={
             "shield": spec.shield.model_copy(
-                update={"sailr": spec.shield.sailr.model_copy(update={"eta": 0.03})}
+                update={"sailr": spec.shield.sailr.model_copy(update={"eta": 0.1})}
             )
         }
     )
     assert not other_eta.same_experiment(spec)
     assert not spec.model_copy(update={"seed": 1}).same_experiment(spec)
+
+
+def test_sailrs_settings_change_no_number_of_another_method():
+    """A resolved spec records shield.sailr for every kind; a DS run made before SAILR's
+    default changed is still the same experiment."""
+    spec = load_spec(Path(__file__).resolve().parents[2] / "specs/flocking/ds-maddpg.yaml")
+    old_eta = spec.model_copy(
+        update={
+            "shield": spec.shield.model_copy(
+                update={"sailr": spec.shield.sailr.model_copy(update={"eta": 0.1})}
+            )
+        }
+    )
+    assert old_eta != spec and old_eta.same_experiment(spec)
