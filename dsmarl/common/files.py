@@ -53,3 +53,8 @@ def atomic_write_bytes(path: Path, payload: bytes | io.BytesIO) -> None:
 
 def read_json(path: Path) -> Any:
     return json.loads(Path(path).read_text(encoding="utf-8"))
+
+
+def relative_path(path: str | Path, start: str | Path) -> str:
+    """`path` relative to `start`, both resolved: how committed files name each other."""
+    return os.path.relpath(Path(path).resolve(), Path(start).resolve())

@@ -16,7 +16,6 @@ and so is the verdict of a claim that needs it.
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Sequence
 from dataclasses import replace
 from datetime import datetime, timezone
@@ -25,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from dsmarl.common.files import atomic_write_text, read_json
+from dsmarl.common.files import atomic_write_text, read_json, relative_path
 from dsmarl.experiments.recipe import COLUMNS, RecipeSpec
 from dsmarl.experiments.report_format import (
     CSV_COLUMNS,
@@ -340,7 +339,7 @@ def _with_paths_relative_to(report: Report, out_dir: Path) -> Report:
     def relative(run: SeedRun) -> SeedRun:
         if run.path is None:
             return run
-        return replace(run, path=os.path.relpath(Path(run.path).resolve(), out_dir.resolve()))
+        return replace(run, path=relative_path(run.path, out_dir))
 
     def rows(results: list[RowResult]) -> list[RowResult]:
         return [replace(row, runs=[relative(run) for run in row.runs]) for row in results]

@@ -7,7 +7,6 @@ run again.  Runs are shared between recipes: Figure 3's runs are Table I's.
 from __future__ import annotations
 
 import json
-import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -15,7 +14,7 @@ from pathlib import Path
 from rich.console import Console
 
 from dsmarl.common.cores import free_cores
-from dsmarl.common.files import atomic_write_json, read_json
+from dsmarl.common.files import atomic_write_json, read_json, relative_path
 from dsmarl.common.lock import DirectoryLock, DirectoryLocked
 from dsmarl.experiments.executors import Outcome, default_threads, pending, run_local, run_ray
 from dsmarl.experiments.overview import RunOverview
@@ -318,8 +317,8 @@ def write_outputs(recipe, recipe_path, requests, budget, out, console) -> tuple[
     # Paths relative to the report directory, so that a committed reproduction reports again
     # from any clone of the repository.
     atomic_write_json(report_dir / "runs.json", {
-        "recipe": _relative(Path(recipe_path), report_dir), "budget": budget,
-        "runs": {label: [_relative(p, report_dir) for p in paths] for label, paths in runs.items()},
+        "recipe": relative_path(Path(recipe_path), report_dir), "budget": budget,
+        "runs": {label: [relative_path(p, report_dir) for p in paths] for label, paths in runs.items()},
     })  # fmt: skip
     render_report(report, console)
     return report_dir, write_figures(recipe, requests, report_dir)
@@ -384,10 +383,6 @@ def report_again(report_dir: Path, console: Console) -> Path:
     write_report(report, Path(report_dir))
     render_report(report, console)
     return Path(report_dir)
-
-
-def _relative(path: Path, start: Path) -> str:
-    return os.path.relpath(Path(path).resolve(), Path(start).resolve())
 
 
 def _seed_of(run_dir: Path) -> int:
