@@ -20,6 +20,8 @@ from dsmarl.spec.yaml_io import error_at, read_yaml, validate_data
 RECIPE_VERSION = 1
 Column = Literal["final_success", "final_unsafety", "total_unsafety"]
 COLUMNS: tuple[str, ...] = ("final_success", "final_unsafety", "total_unsafety")
+# The columns an execution-shield row has: it is an evaluation of finished runs, with no training.
+EVALUATED_COLUMNS: tuple[str, ...] = ("final_success", "final_unsafety")
 
 
 class BudgetSpec(SpecModel):
@@ -80,7 +82,12 @@ class ExecutionShieldRow(SpecModel):
 
 
 class Operand(SpecModel):
-    row: str = Field(description="Row label.")
+    row: str = Field(
+        description=(
+            "Row label, or an execution-shield row's label (which has final_success and "
+            "final_unsafety only)."
+        )
+    )
     column: Column = Field(description="final_success, final_unsafety or total_unsafety.")
 
 
@@ -139,18 +146,31 @@ class RecipeSpec(SpecModel):
                 raise located(("rows", index, "label"), f"row label {label!r} is used twice")
         known = set(labels)
         for index, extra in enumerate(self.execution_shield_rows):
+            if extra.label in known:
+                message = f"{extra.label!r} is already the label of a row; choose another"
+                raise located(("execution_shield_rows", index, "label"), message)
             for key in ("policy", "shield"):
                 if getattr(extra, key) not in known:
                     raise located(
                         ("execution_shield_rows", index, key),
                         f"no row labelled {getattr(extra, key)!r}; rows: {', '.join(labels)}",
                     )
+        extra_labels = [extra.label for extra in self.execution_shield_rows]
         for index, claim in enumerate(self.claims):
             for side in ("left", "right"):
-                if getattr(claim, side).row not in known:
+                operand = getattr(claim, side)
+                if operand.row in extra_labels and operand.column not in EVALUATED_COLUMNS:
+                    # An execution-shield row is an evaluation: it trained nothing.
+                    message = (
+                        f"{operand.row!r} is an execution-shield row, which has no "
+                        f"{operand.column}; use {' or '.join(EVALUATED_COLUMNS)}"
+                    )
+                    raise located(("claims", index, side, "column"), message)
+                if operand.row not in known and operand.row not in extra_labels:
+                    every = ", ".join([*labels, *extra_labels])
                     raise located(
                         ("claims", index, side, "row"),
-                        f"no row labelled {getattr(claim, side).row!r}; rows: {', '.join(labels)}",
+                        f"no row labelled {operand.row!r}; rows: {every}",
                     )
         for index, figure in enumerate(self.figures):
             for position, label in enumerate(figure.rows):

@@ -248,7 +248,7 @@ def collect(
     for row in rows:
         _add_precision_cells(row, (precision or {}).get(row.label), bootstrap, confidence)
     extra_rows = _execution_shield_rows(recipe, execution_shield, seed_list, bootstrap, confidence)
-    claims = _judge_claims(recipe, {row.label: row for row in rows})
+    claims = _judge_claims(recipe, {row.label: row for row in [*rows, *extra_rows]})
     budget_settings = recipe.budgets[budget].model_dump() if budget in recipe.budgets else {}
     return Report(
         name=recipe.name,

@@ -317,7 +317,8 @@ def write_outputs(recipe, recipe_path, requests, budget, out, console) -> tuple[
     # Paths relative to the report directory, so that a committed reproduction reports again
     # from any clone of the repository.
     atomic_write_json(report_dir / "runs.json", {
-        "recipe": relative_path(Path(recipe_path), report_dir), "budget": budget,
+        "recipe": relative_path(Path(recipe_path), report_dir), "recipe_name": recipe.name,
+        "budget": budget,
         "runs": {label: [relative_path(p, report_dir) for p in paths] for label, paths in runs.items()},
     })  # fmt: skip
     render_report(report, console)
@@ -368,6 +369,10 @@ def report_again(report_dir: Path, console: Console) -> Path:
         )
     saved = json.loads(index.read_text())
     recipe_path = Path(report_dir) / saved["recipe"]
+    if not recipe_path.exists() and "recipe_name" in saved:
+        # The report directory was moved or copied away from the recipe it was made with.
+        recipe_path = find_recipe(saved["recipe_name"])
+        console.print(f"{index}: its recipe is not at {saved['recipe']}; using {recipe_path}")
     recipe = load_recipe(recipe_path)
     runs = {label: [Path(report_dir) / p for p in paths] for label, paths in saved["runs"].items()}
     requests = [

@@ -254,6 +254,31 @@ def test_claims_carry_both_intervals_and_a_verdict(report):
     assert far_below.margin == 0.3 and far_below.verdict == "missing"  # only phase 2 never ran
 
 
+def test_a_claim_may_compare_an_execution_shield_row(tiny_runs):
+    """An evaluation-only row (a policy under a re-chosen shield) is judged like a trained one."""
+    recipe = load_recipe(TABLE1)
+    claim = recipe.claims[0].model_copy(
+        update={
+            "text": "MADDPG + execution shield: final unsafety < MADDPG",
+            "left": recipe.claims[0].left.model_copy(
+                update={"row": "MADDPG + execution shield", "column": "final_unsafety"}
+            ),
+            "op": "<",
+            "right": recipe.claims[0].right.model_copy(update={"column": "final_unsafety"}),
+        }
+    )
+    recipe = recipe.model_copy(update={"claims": [claim]})
+    shielded = [_eval(run)["shielded"] for run in tiny_runs]
+    extra = {"MADDPG + execution shield": [{**s, "seed": i} for i, s in enumerate(shielded)]}
+    report = collect(recipe, {"MADDPG": tiny_runs}, extra, budget="smoke", seeds=[0, 1])
+    (judged,) = report.claims
+    left = report.row("MADDPG + execution shield").cells["final_unsafety"].interval
+    right = report.row("MADDPG").cells["final_unsafety"].interval
+    assert left == bootstrap_ci([s["unsafety_rate"] for s in shielded])
+    assert (judged.left, judged.right) == (left, right)
+    assert judged.verdict == claim_verdict(left, right, "<", 0.0)
+
+
 def test_json_round_trip_is_complete(report, tmp_path):
     text = report.to_json()
     data = json.loads(text)

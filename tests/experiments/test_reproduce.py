@@ -136,6 +136,18 @@ def test_a_bad_recipe_is_reported_with_its_line(tmp_path: Path):
     unknown.write_text(RECIPE.read_text().replace("policy: MADDPG", "policy: MADPG"))
     with pytest.raises(SpecError, match="no row labelled 'MADPG'"):
         load_recipe(unknown)
+    no_training = tmp_path / "no-training.yaml"
+    no_training.write_text(
+        RECIPE.read_text().replace("left: {row: DS-MADDPG", "left: {row: MADDPG + execution shield")
+    )
+    with pytest.raises(SpecError, match=r"claims\[0\]\.left\.column.*has no total_unsafety"):
+        load_recipe(no_training)
+    clash = tmp_path / "clash.yaml"
+    clash.write_text(
+        RECIPE.read_text().replace("label: MADDPG + execution shield", "label: MADDPG")
+    )
+    with pytest.raises(SpecError, match=r"execution_shield_rows\[0\]\.label.*already the label"):
+        load_recipe(clash)
 
 
 def test_a_failed_run_is_reported_and_the_others_finish(tmp_path: Path):
@@ -269,6 +281,33 @@ def test_a_finished_run_whose_spec_differs_only_in_name_counts_as_the_rows(
     )
     assert result.exit_code == 0, result.output
     assert "1 finished, 3 to train" in result.output
+
+
+def test_a_reproduction_moved_away_from_its_recipe_finds_it_by_name(tmp_path, monkeypatch):
+    """runs.json's relative recipe path breaks when only the runs move; the name still finds it."""
+    import shutil
+
+    from dsmarl.experiments.reproduce import report_again
+
+    project = tmp_path / "project"
+    (project / "reproduce").mkdir(parents=True)
+    (project / "training").mkdir()
+    recipe = project / "reproduce" / "tiny.yaml"  # found by name: reproduce/<name>.yaml
+    recipe.write_text(
+        (HERE / "tiny-recipe.yaml").read_text().replace("seeds: [0, 1]", "seeds: [0]")
+    )
+    shutil.copy(HERE / "tiny-maddpg.yaml", project / "reproduce" / "tiny-maddpg.yaml")
+    shutil.copy(HERE.parent / "training" / "tiny-ds.yaml", project / "training" / "tiny-ds.yaml")
+    reproduce(str(recipe), budget="test", jobs=2, out=project / "runs")
+    moved = tmp_path / "elsewhere" / "runs"
+    shutil.move(project / "runs", moved)
+    report = moved / "test" / "tiny"
+    before = (report / "report.md").read_text()
+    monkeypatch.chdir(project)
+    console = Console(file=io.StringIO(), width=200)
+    report_again(report, console)
+    assert (report / "report.md").read_text() == before
+    assert "its recipe is not at" in console.file.getvalue()
 
 
 def test_a_copied_reproduction_reports_again_byte_for_byte(tmp_path: Path):
