@@ -168,7 +168,10 @@ def reproduce(
     result = Reproduction()
     if dry_run:
         return result
-    _train_plan(plan, recipes, executor, address, budget_dir(out, budget), result, console)
+    if plan.todo:
+        # Only training needs the budget's lock: a report of finished runs is written beside
+        # another reproduction's training (report directories are per recipe, caches atomic).
+        _train_plan(plan, recipes, executor, address, budget_dir(out, budget), result, console)
     for path, recipe in recipes:
         report_dir, figures = write_outputs(recipe, path, plans[path], budget, out, report_console)
         result.reports[recipe.name] = report_dir

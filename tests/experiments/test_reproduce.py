@@ -66,6 +66,22 @@ def test_a_second_reproduce_trains_nothing(local_runs: Path):
     assert before == after
 
 
+def test_only_training_needs_the_budget_lock(local_runs: Path, tmp_path: Path):
+    """With every run finished, a report is written while another reproduction trains there."""
+    from dsmarl.common.lock import DirectoryLock
+
+    log = local_runs / "test" / "reproduce-log.json"
+    entries = json.loads(log.read_text())
+    report = local_runs / "test" / "tiny" / "report.md"
+    report.unlink()
+    with DirectoryLock(local_runs / "test", "reproduction"):
+        reproduce(str(RECIPE), budget="test", jobs=2, out=local_runs)
+        assert report.exists()
+        assert json.loads(log.read_text()) == entries  # it trained nothing: no invocation
+        with pytest.raises(ValueError, match="is in use"):
+            reproduce(str(RECIPE), budget="test", jobs=2, out=local_runs, seeds=3)
+
+
 def test_report_command_prints_the_table_again(local_runs: Path):
     result = CliRunner().invoke(app, ["report", str(local_runs / "test" / "tiny")])
     assert result.exit_code == 0, result.output
