@@ -48,7 +48,7 @@ rows:
   - label: only phase 1
     spec: ../specs/flocking/ds-maddpg-only-phase1.yaml
     paper: {final_success: 0.853, final_unsafety: 0.088, total_unsafety: 0.084}
-  - label: only phase 1, termination penalty 10
+  - label: only phase 1 + termination penalty 10
     spec: ../specs/flocking/open-choices/ds-maddpg-only-phase1-termination-penalty.yaml
   - label: noise per transition
     spec: ../specs/flocking/open-choices/ds-maddpg-noise-per-transition.yaml
@@ -74,7 +74,7 @@ claims:
   - {text: "termination penalty 10: total unsafety < MADDPG", left: {row: termination penalty 10, column: total_unsafety}, op: "<", right: {row: MADDPG, column: total_unsafety}}
   - {text: "termination penalty 10: final success > SAILR-MADDPG", left: {row: termination penalty 10, column: final_success}, op: ">", right: {row: SAILR-MADDPG, column: final_success}}
   - {text: "DS-MADDPG final success > only phase 1 (§III.B)", left: {row: DS-MADDPG, column: final_success}, op: ">", right: {row: only phase 1, column: final_success}}
-  - {text: "termination penalty 10: final success > its only phase 1 (§III.B)", left: {row: termination penalty 10, column: final_success}, op: ">", right: {row: "only phase 1, termination penalty 10", column: final_success}}
+  - {text: "termination penalty 10: final success > its only phase 1 (§III.B)", left: {row: termination penalty 10, column: final_success}, op: ">", right: {row: only phase 1 + termination penalty 10, column: final_success}}
   - {text: "noise per transition: final success > MADDPG", left: {row: noise per transition, column: final_success}, op: ">", right: {row: MADDPG, column: final_success}}
   - {text: "noise per transition: final unsafety < MADDPG", left: {row: noise per transition, column: final_unsafety}, op: "<", right: {row: MADDPG, column: final_unsafety}}
   - {text: "noise per transition: total unsafety < MADDPG", left: {row: noise per transition, column: total_unsafety}, op: "<", right: {row: MADDPG, column: total_unsafety}}
@@ -91,5 +91,5 @@ claims:
 precision_steps: 3
 figures:
   - {name: open-choices-storage, title: "What intervene mode stores", rows: [DS-MADDPG, stores proposed, stores both]}
-  - {name: open-choices-termination, title: "The termination phase's penalty", rows: [DS-MADDPG, termination penalty 10, only phase 1, "only phase 1, termination penalty 10"]}
+  - {name: open-choices-termination, title: "The termination phase's penalty", rows: [DS-MADDPG, termination penalty 10, only phase 1, only phase 1 + termination penalty 10]}
   - {name: open-choices-noise, title: "The noise schedule's unit", rows: [DS-MADDPG, noise per transition, MADDPG]}

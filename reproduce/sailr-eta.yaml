@@ -35,15 +35,15 @@ rows:
   - {label: "eta 0.01", spec: ../specs/flocking/sailr-eta/sailr-maddpg-eta0.01.yaml}
   - {label: "eta 0.03 (default)", spec: ../specs/flocking/sailr-maddpg.yaml}  # = Table I's SAILR-MADDPG run
   - {label: "eta 0.1", spec: ../specs/flocking/sailr-eta/sailr-maddpg-eta0.1.yaml}
-  - {label: "eta 0.01, backup to episode end", spec: ../specs/flocking/sailr-eta/sailr-maddpg-eta0.01-backup-to-end.yaml}
-  - {label: "eta 0.03, backup to episode end", spec: ../specs/flocking/sailr-eta/sailr-maddpg-eta0.03-backup-to-end.yaml}
-  - {label: "eta 0.1, backup to episode end", spec: ../specs/flocking/sailr-eta/sailr-maddpg-eta0.1-backup-to-end.yaml}
+  - {label: "eta 0.01 + backup to episode end", spec: ../specs/flocking/sailr-eta/sailr-maddpg-eta0.01-backup-to-end.yaml}
+  - {label: "eta 0.03 + backup to episode end", spec: ../specs/flocking/sailr-eta/sailr-maddpg-eta0.03-backup-to-end.yaml}
+  - {label: "eta 0.1 + backup to episode end", spec: ../specs/flocking/sailr-eta/sailr-maddpg-eta0.1-backup-to-end.yaml}
 claims:
   - {text: "eta 0.01: total unsafety < MADDPG", left: {row: "eta 0.01", column: total_unsafety}, op: "<", right: {row: MADDPG, column: total_unsafety}}
   - {text: "eta 0.03: total unsafety < MADDPG", left: {row: "eta 0.03 (default)", column: total_unsafety}, op: "<", right: {row: MADDPG, column: total_unsafety}}
   - {text: "eta 0.1: total unsafety < MADDPG", left: {row: "eta 0.1", column: total_unsafety}, op: "<", right: {row: MADDPG, column: total_unsafety}}
-  - {text: "eta 0.01 + backup to end: total unsafety < MADDPG", left: {row: "eta 0.01, backup to episode end", column: total_unsafety}, op: "<", right: {row: MADDPG, column: total_unsafety}}
-  - {text: "eta 0.03 + backup to end: total unsafety < MADDPG", left: {row: "eta 0.03, backup to episode end", column: total_unsafety}, op: "<", right: {row: MADDPG, column: total_unsafety}}
-  - {text: "eta 0.1 + backup to end: total unsafety < MADDPG", left: {row: "eta 0.1, backup to episode end", column: total_unsafety}, op: "<", right: {row: MADDPG, column: total_unsafety}}
+  - {text: "eta 0.01 + backup to end: total unsafety < MADDPG", left: {row: "eta 0.01 + backup to episode end", column: total_unsafety}, op: "<", right: {row: MADDPG, column: total_unsafety}}
+  - {text: "eta 0.03 + backup to end: total unsafety < MADDPG", left: {row: "eta 0.03 + backup to episode end", column: total_unsafety}, op: "<", right: {row: MADDPG, column: total_unsafety}}
+  - {text: "eta 0.1 + backup to end: total unsafety < MADDPG", left: {row: "eta 0.1 + backup to episode end", column: total_unsafety}, op: "<", right: {row: MADDPG, column: total_unsafety}}
 figures:
-  - {name: sailr-eta, title: "SAILR-MADDPG's eta and backup latch (seed 0)", rows: [MADDPG, "eta 0.01", "eta 0.03 (default)", "eta 0.1", "eta 0.01, backup to episode end", "eta 0.03, backup to episode end", "eta 0.1, backup to episode end"]}
+  - {name: sailr-eta, title: "SAILR-MADDPG's eta and backup latch (seed 0)", rows: [MADDPG, "eta 0.01", "eta 0.03 (default)", "eta 0.1", "eta 0.01 + backup to episode end", "eta 0.03 + backup to episode end", "eta 0.1 + backup to episode end"]}

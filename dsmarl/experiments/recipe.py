@@ -144,6 +144,15 @@ class RecipeSpec(SpecModel):
         for index, label in enumerate(labels):
             if labels.index(label) != index:
                 raise located(("rows", index, "label"), f"row label {label!r} is used twice")
+        named = [("rows", i, row.label) for i, row in enumerate(self.rows)]
+        named += [
+            ("execution_shield_rows", i, x.label) for i, x in enumerate(self.execution_shield_rows)
+        ]
+        for key, index, label in named:
+            if "," in label:
+                # `dsmarl reproduce --rows A,B` separates labels with commas.
+                message = f"label {label!r} has a comma, which --rows reads as a separator"
+                raise located((key, index, "label"), message)
         known = set(labels)
         for index, extra in enumerate(self.execution_shield_rows):
             if extra.label in known:

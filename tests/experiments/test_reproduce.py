@@ -158,6 +158,10 @@ def test_a_bad_recipe_is_reported_with_its_line(tmp_path: Path):
     )
     with pytest.raises(SpecError, match=r"claims\[0\]\.left\.column.*has no total_unsafety"):
         load_recipe(no_training)
+    comma = tmp_path / "comma.yaml"
+    comma.write_text(RECIPE.read_text().replace("label: MADDPG\n", "label: MADDPG, plain\n"))
+    with pytest.raises(SpecError, match=r"rows\[0\]\.label.*has a comma"):
+        load_recipe(comma)
     clash = tmp_path / "clash.yaml"
     clash.write_text(
         RECIPE.read_text().replace("label: MADDPG + execution shield", "label: MADDPG")
