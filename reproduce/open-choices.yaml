@@ -80,6 +80,7 @@ claims:
   - {text: "noise per transition: total unsafety < MADDPG", left: {row: noise per transition, column: total_unsafety}, op: "<", right: {row: MADDPG, column: total_unsafety}}
   - {text: "noise per transition: final success > SAILR-MADDPG", left: {row: noise per transition, column: final_success}, op: ">", right: {row: SAILR-MADDPG, column: final_success}}
   - {text: "stores both: final success > only phase 1 (§III.B)", left: {row: stores both, column: final_success}, op: ">", right: {row: only phase 1, column: final_success}}
+  - {text: "stores proposed: final success > only phase 1 (§III.B)", left: {row: stores proposed, column: final_success}, op: ">", right: {row: only phase 1, column: final_success}}
   # The final shield's thresholds (evaluation.final_thresholds) change no training: its total
   # unsafety is DS-MADDPG's, and only the final evaluation is judged again.
   - {text: "conservative final shield: final success > MADDPG", left: {row: DS-MADDPG + conservative final shield, column: final_success}, op: ">", right: {row: MADDPG, column: final_success}}
