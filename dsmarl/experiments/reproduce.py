@@ -378,6 +378,13 @@ def report_again(report_dir: Path, console: Console) -> Path:
         console.print(f"{index}: its recipe is not at {saved['recipe']}; using {recipe_path}")
     recipe = load_recipe(recipe_path)
     runs = {label: [Path(report_dir) / p for p in paths] for label, paths in saved["runs"].items()}
+    orphans = sorted(set(runs) - {row.label for row in recipe.rows})
+    if orphans:
+        # runs.json is keyed by label: a row renamed in the recipe would report as "not run".
+        console.print(
+            f"warning: {index} has runs for {', '.join(map(repr, orphans))}, which {recipe_path} "
+            "has no row for (a renamed label? rename it in runs.json too)"
+        )
     requests = [
         RunRequest(label, _seed_of(p), None, p) for label, paths in runs.items() for p in paths
     ]  # type: ignore[arg-type]

@@ -330,6 +330,24 @@ def test_a_reproduction_moved_away_from_its_recipe_finds_it_by_name(tmp_path, mo
     assert "its recipe is not at" in console.file.getvalue()
 
 
+def test_report_again_warns_of_runs_under_a_label_the_recipe_lost(local_runs: Path):
+    from dsmarl.experiments.reproduce import report_again
+
+    report = local_runs / "test" / "tiny"
+    index = report / "runs.json"
+    original = index.read_text()
+    saved = json.loads(original)
+    saved["runs"]["MADDPG, renamed"] = saved["runs"].pop("MADDPG")
+    index.write_text(json.dumps(saved))
+    console = Console(file=io.StringIO(), width=300)
+    try:
+        report_again(report, console)
+    finally:
+        index.write_text(original)
+        report_again(report, Console(file=io.StringIO()))
+    assert "has runs for 'MADDPG, renamed'" in console.file.getvalue()
+
+
 def test_a_copied_reproduction_reports_again_byte_for_byte(tmp_path: Path):
     """As a committed reproduction in a fresh clone elsewhere: runs.json's paths are relative."""
     import shutil
