@@ -139,35 +139,32 @@ def test_ray_executor_gives_the_local_numbers(local_runs: Path, tmp_path: Path):
     assert _eval_files(out) == _eval_files(local_runs)
 
 
-def test_a_bad_recipe_is_reported_with_its_line(tmp_path: Path):
+@pytest.mark.parametrize(
+    ("old", "new", "message"),
+    [
+        ('op: "<"', 'op: "<="', r"line \d+.*claims\[0\]\.op"),
+        ("tiny-maddpg.yaml", "nope.yaml", r"rows\[0\]\.spec.*not found"),
+        ("policy: MADDPG", "policy: MADPG", "no row labelled 'MADPG'"),
+        (  # an execution-shield row trained nothing: it has no total unsafety
+            "left: {row: DS-MADDPG",
+            "left: {row: MADDPG + execution shield",
+            r"claims\[0\]\.left\.column.*has no total_unsafety",
+        ),
+        ("label: MADDPG\n", "label: MADDPG, plain\n", r"rows\[0\]\.label.*has a comma"),
+        (
+            "label: MADDPG + execution shield",
+            "label: MADDPG",
+            r"execution_shield_rows\[0\]\.label.*already the label",
+        ),
+    ],
+)
+def test_a_bad_recipe_is_reported_with_its_line(tmp_path: Path, old: str, new: str, message: str):
     bad = tmp_path / "bad.yaml"
-    bad.write_text(RECIPE.read_text().replace('op: "<"', 'op: "<="'))
-    with pytest.raises(SpecError, match=r"line \d+.*claims\[0\]\.op"):
+    text = RECIPE.read_text()
+    assert old in text
+    bad.write_text(text.replace(old, new))
+    with pytest.raises(SpecError, match=message):
         load_recipe(bad)
-    missing = tmp_path / "missing.yaml"
-    missing.write_text(RECIPE.read_text().replace("tiny-maddpg.yaml", "nope.yaml"))
-    with pytest.raises(SpecError, match=r"rows\[0\]\.spec.*not found"):
-        load_recipe(missing)
-    unknown = tmp_path / "unknown.yaml"
-    unknown.write_text(RECIPE.read_text().replace("policy: MADDPG", "policy: MADPG"))
-    with pytest.raises(SpecError, match="no row labelled 'MADPG'"):
-        load_recipe(unknown)
-    no_training = tmp_path / "no-training.yaml"
-    no_training.write_text(
-        RECIPE.read_text().replace("left: {row: DS-MADDPG", "left: {row: MADDPG + execution shield")
-    )
-    with pytest.raises(SpecError, match=r"claims\[0\]\.left\.column.*has no total_unsafety"):
-        load_recipe(no_training)
-    comma = tmp_path / "comma.yaml"
-    comma.write_text(RECIPE.read_text().replace("label: MADDPG\n", "label: MADDPG, plain\n"))
-    with pytest.raises(SpecError, match=r"rows\[0\]\.label.*has a comma"):
-        load_recipe(comma)
-    clash = tmp_path / "clash.yaml"
-    clash.write_text(
-        RECIPE.read_text().replace("label: MADDPG + execution shield", "label: MADDPG")
-    )
-    with pytest.raises(SpecError, match=r"execution_shield_rows\[0\]\.label.*already the label"):
-        load_recipe(clash)
 
 
 def test_a_failed_run_is_reported_and_the_others_finish(tmp_path: Path):
