@@ -77,9 +77,10 @@ def _module_name(file: Path, prefix: str = "dsmarl_plugin") -> str:
 
 
 def _imported(plugin: str) -> bool:
-    """True when importing `plugin` would run no code that has not run in this process."""
+    """True when importing `plugin` would run no code that has not run in this process, or
+    only dsmarl's own (a task plugin it ships, such as dsmarl.envs.mpe.spread)."""
     if not is_file_plugin(plugin):
-        return plugin in sys.modules
+        return plugin in sys.modules or plugin.startswith("dsmarl.")
     file = Path(plugin)
     return file.is_file() and _module_name(file) in sys.modules
 

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from dsmarl.envs.flocking import VecFlockingEnv
+from dsmarl.envs import make_vec_env
 from dsmarl.spec import EnvSpec
 from dsmarl.spec.shield import KNOWN_EVENTS
 from dsmarl.training.rates import episode_rates
@@ -53,7 +53,7 @@ def evaluate(
     precision = PrecisionTally(categories, precision_steps)
     slots = min(episodes, MAX_EVAL_ENVS)
     quota = np.full(slots, episodes // slots) + (np.arange(slots) < episodes % slots)
-    env = VecFlockingEnv.from_spec(env_spec.model_copy(update={"num_envs": slots}), seed=seed)
+    env = make_vec_env(env_spec, seed=seed, num_envs=slots)
     observations = env.reset()
     done_count = np.zeros(slots, dtype=np.int64)
     returns = np.zeros(slots)

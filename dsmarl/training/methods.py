@@ -26,7 +26,6 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
-from dsmarl.envs.flocking import VecFlockingEnv
 from dsmarl.learners.buffer import sailr_fields
 from dsmarl.shield import DynamicShield, ThresholdController, sailr_intervene
 from dsmarl.spec import ExperimentSpec, SailrSpec, load_spec
@@ -281,8 +280,10 @@ def check_spec(path: str | Path) -> ExperimentSpec:
     return spec
 
 
-def build_learner(spec: ExperimentSpec, env: VecFlockingEnv, method: PlainMethod) -> MATD3:
-    """MADDPG or MATD3 (spec.learner's settings), with the cost critic the method needs."""
+def build_learner(spec: ExperimentSpec, env: Any, method: PlainMethod) -> MATD3:
+    """MADDPG or MATD3 (spec.learner's settings), with the cost critic the method needs, for a
+    vectorised environment `env` (dsmarl.envs.make_vec_env): its agents, observation size and
+    force bounds."""
     from dsmarl.learners import learner_class
 
     return learner_class(spec.learner)(

@@ -91,11 +91,6 @@ def train(
     """
     run = RunDir(run_dir)
     import_plugins(spec.plugins, spec.name, {})  # the spec being trained is the caller's own
-    if spec.env.kind != "flocking":
-        raise RunInputError(
-            "dsmarl train runs the built-in flocking task only; to shield a PettingZoo task in "
-            "another training loop, wrap it in dsmarl.shield.ShieldedParallelEnv (design §15)"
-        )
     try:
         stored, copies = plan_copies(spec)
     except PluginCopyError as error:

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from dsmarl.envs.flocking import VecFlockingEnv
+from dsmarl.envs import make_vec_env
 from dsmarl.shield import DynamicShield, conservative_thresholds
 from dsmarl.spec import EnvSpec, ExperimentSpec, ShieldSpec
 from dsmarl.training.checkpoints import read_tensor_file
@@ -38,7 +38,7 @@ def _load(run_dir: str | Path):
             f"{run_dir} has no trained policy yet ({path} is missing); finish or resume the run first"
         )
     saved = read_tensor_file(path, "trained policy")
-    env = VecFlockingEnv.from_spec(spec.env.model_copy(update={"num_envs": 1}), seed=0)
+    env = make_vec_env(spec.env, seed=0, num_envs=1)
     method = build_method(spec)
     learner = build_learner(spec, env, method)
     learner.load_state_dict(saved["learner"])
@@ -233,6 +233,11 @@ def render_run(
         if policy is not None:
             raise RunInputError("--policy picks a built-in policy; a run directory brings its own")
         spec, act = shielded_policy(run_dir, shield=shield)
+        if spec.env.kind != "flocking":
+            raise RunInputError(
+                f"dsmarl render draws the flocking task; {run_dir} trained on a PettingZoo task "
+                f"({spec.env.factory}): render it with that environment's own render_mode"
+            )
         return render_gif(
             out, act, episodes, seed, spec.env.task_options(), overridden=act.overridden
         )

@@ -20,7 +20,7 @@ import numpy as np
 import torch
 
 from dsmarl.core.window_clock import WindowClock
-from dsmarl.envs.flocking import VecFlockingEnv
+from dsmarl.envs import make_vec_env
 from dsmarl.learners import NonFiniteError, ReplayBuffer, exploration_sigma
 from dsmarl.shield import conservative_thresholds
 from dsmarl.spec import ExperimentSpec, PhaseSpec
@@ -48,7 +48,7 @@ class Counters:
 class Trainer:
     def __init__(self, spec: ExperimentSpec) -> None:
         self.spec = spec
-        self.env = VecFlockingEnv.from_spec(spec.env, seed=spec.seed)
+        self.env = make_vec_env(spec.env, seed=spec.seed)
         self.method = build_method(spec)
         self.learner = build_learner(spec, self.env, self.method)
         self.method.bind(self.learner)

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import sys
-from typing import Any, NamedTuple
+from typing import Any
 
 import numba
 import numpy as np
@@ -11,6 +11,7 @@ import numpy as np
 from dsmarl.core.layout import ObservationLayout
 from dsmarl.envs.flocking import kernels as K
 from dsmarl.envs.flocking.rng import stream_states
+from dsmarl.envs.step_result import StepResult
 from dsmarl.spec.env import EnvSpec
 
 # Below this many environments the serial kernel runs: a prange launch costs ~10-20 us, which is
@@ -36,36 +37,6 @@ _STATE_KEYS = (
     "steps",
     "rng",
 )
-
-
-class StepResult(NamedTuple):
-    """What `VecFlockingEnv.step` returns; every array has B (= num_envs) rows.
-
-    For an environment whose episode ended in this step (`done[k]`):
-      - `observations[k]` is the FIRST observation of the next episode (it was reset already);
-      - `final_observations[k]` is the last observation of the episode that ended (the next
-        observation for the replay buffer); for a shield termination, the observation the
-        terminated action was proposed from (the state did not move);
-      - the flags and `rewards[k]` describe the ended episode's last step;
-      - `episode_length[k]` is the ended episode's length in steps (a shield termination does
-        not count the refused step).
-    For any other environment `final_observations[k] == observations[k]` and
-    `episode_length[k]` is the number of steps taken so far in the running episode.
-    """
-
-    observations: np.ndarray  # (B, n, D) float64
-    final_observations: np.ndarray  # (B, n, D) float64
-    rewards: np.ndarray  # (B, n) team reward, the same for every agent
-    done: np.ndarray  # (B,) episode ended for any reason
-    success: np.ndarray  # (B,) every agent inside the target, no crash, none out
-    unsafe_col: np.ndarray  # (B,) some agent's disc overlaps an obstacle after the move
-    unsafe_cross: np.ndarray  # (B,) two agents' discs overlap after the move
-    agent_unsafe_col: np.ndarray  # (B, n)
-    agent_unsafe_cross: np.ndarray  # (B, n)
-    out_of_arena: np.ndarray  # (B,) some agent's centre left the arena
-    truncated: np.ndarray  # (B,) time limit reached with no terminal event (bootstrap)
-    shield_terminated: np.ndarray  # (B,) ended by the shield before the action
-    episode_length: np.ndarray  # (B,) int64
 
 
 class VecFlockingEnv:

@@ -1,0 +1,111 @@
+"""Training on a PettingZoo task (MPE's simple_spread, design §15): the same trainer, methods,
+evaluation, checkpoints and resume as the flocking task, on B copies of the ParallelEnv."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from dsmarl.cli import app
+from dsmarl.spec import load_spec
+from dsmarl.training import train
+from dsmarl.training.run_dir import RunDir
+from dsmarl.training.stop_signals import RunInterrupted
+from dsmarl.training.trainer import Trainer
+
+pytest.importorskip("mpe2")
+
+HERE = Path(__file__).resolve().parent
+TINY_MPE = HERE / "tiny-mpe-ds.yaml"
+
+
+@pytest.fixture(scope="module")
+def mpe_reference(tmp_path_factory) -> Path:
+    """tiny-mpe-ds.yaml trained once, uninterrupted, on one thread."""
+    run = tmp_path_factory.mktemp("mpe-reference") / "run"
+    train(load_spec(TINY_MPE), run, threads=1)
+    return run
+
+
+def test_a_pettingzoo_run_trains_both_phases_and_adapts_its_threshold(mpe_reference: Path):
+    run = RunDir(mpe_reference)
+    rows = [
+        {key: value if key == "mode" or value == "" else float(value) for key, value in row.items()}
+        for row in run.metric_rows()
+    ]
+    assert [row["episodes"] for row in rows] == list(range(10, 81, 10))
+    assert {row["mode"] for row in rows} == {"terminate", "intervene"}
+    assert len({row["threshold_cross"] for row in rows}) > 1  # Eq. (1) moved it
+    assert all(row["unsafety_rate_col"] == 0 for row in rows)  # MPE reports cross only
+    assert any(row["shield_termination_rate"] > 0 for row in rows[:4])
+    assert any(row["intervention_rate"] > 0 for row in rows[4:])
+    evaluation = run.evaluation()
+    assert evaluation["shielded"]["episodes"] == 20 and evaluation["shield_kind"] == "dynamic"
+    assert evaluation["shielded"]["mean_length"] == 25.0  # MPE's episodes end at max_cycles
+    assert set(evaluation["thresholds"]) == {"cross"}
+
+
+def test_a_signal_mid_episode_then_resume_gives_the_uninterrupted_numbers(
+    mpe_reference: Path, numbers, tmp_path: Path, monkeypatch
+):
+    """The checkpoint lands mid-episode in every copy: resume replays each copy's actions from
+    its episode's seed (VecParallelEnv.set_state)."""
+    step = Trainer.step
+
+    def step_then_signal(self: Trainer):
+        rows = step(self)
+        if self.counters.windows == 5 and self.clock.filled > 0 and self.env._steps.min() > 0:
+            os.kill(os.getpid(), signal.SIGTERM)
+        return rows
+
+    monkeypatch.setattr(Trainer, "step", step_then_signal)
+    run = tmp_path / "run"
+    with pytest.raises(RunInterrupted):
+        train(load_spec(TINY_MPE), run, threads=1)
+    state = RunDir(run).checkpoints.load_latest()
+    assert state["env"]["steps"].min() > 0  # every copy mid-episode
+    monkeypatch.undo()
+    train(load_spec(TINY_MPE), run, resume=True, threads=1)
+    assert numbers(run) == numbers(mpe_reference)
+
+
+@pytest.mark.slow  # a real `dsmarl train` process, killed
+def test_sigkill_then_resume_gives_the_uninterrupted_numbers(
+    mpe_reference: Path, numbers, tmp_path: Path
+):
+    run = tmp_path / "killed"
+    command = [sys.executable, "-m", "dsmarl", "train", str(TINY_MPE), "--out", str(run)]
+    process = subprocess.Popen(
+        [*command, "--threads", "1", "--quiet"],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )  # fmt: skip
+    checkpoint = run / "checkpoints" / "latest.pt"
+    deadline = time.monotonic() + 600
+    while not checkpoint.exists() and process.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert process.poll() is None, "the run ended before it could be killed"
+    os.kill(process.pid, signal.SIGKILL)
+    process.wait()
+    assert RunDir(run).manifest()["status"] == "running"
+    resumed = subprocess.run(
+        [*command, "--threads", "1", "--quiet", "--resume"], capture_output=True, text=True
+    )
+    assert resumed.returncode == 0, resumed.stderr
+    assert numbers(run) == numbers(mpe_reference)
+
+
+def test_dsmarl_eval_reads_the_run_and_render_refuses_it_clearly(mpe_reference: Path, tmp_path):
+    runner = CliRunner()
+    evaluated = runner.invoke(app, ["eval", str(mpe_reference), "--episodes", "10"])
+    assert evaluated.exit_code == 0, evaluated.output
+    assert "success_rate" in evaluated.output
+    rendered = runner.invoke(app, ["render", str(mpe_reference), "--out", str(tmp_path / "a.gif")])
+    assert rendered.exit_code == 2
+    assert "PettingZoo task" in rendered.output and not (tmp_path / "a.gif").exists()
