@@ -33,6 +33,14 @@ class BudgetSpec(SpecModel):
     evaluation_episodes: StrictInt | None = Field(
         None, ge=1, description="Final-evaluation episodes; null: the spec's (1000)."
     )
+    periodic_episodes: StrictInt | None = Field(
+        None,
+        ge=1,
+        description=(
+            "Episodes of each periodic evaluation; null: the spec's (100). A short budget's "
+            "windows are short, and on a slow task its periodic evaluations would outlast it."
+        ),
+    )
     num_envs: StrictInt | None = Field(
         None, ge=1, description="Parallel environments; null: the spec's."
     )

@@ -148,6 +148,8 @@ def _apply_budget(spec: ExperimentSpec, plan) -> ExperimentSpec:
     data = spec.model_dump()
     if plan.evaluation_episodes is not None:
         data["evaluation"]["episodes"] = plan.evaluation_episodes
+    if plan.periodic_episodes is not None:
+        data["evaluation"]["periodic_episodes"] = plan.periodic_episodes
     if plan.num_envs is not None:
         data["env"]["num_envs"] = plan.num_envs
     if plan.warmup is not None:
