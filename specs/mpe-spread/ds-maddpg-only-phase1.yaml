@@ -1,7 +1,7 @@
 # Ablation "only phase 1" on MPE's simple_spread: the termination phase throughout.
-# Its schedule (20,000 episodes of 25 steps, window N = 100, the noise decaying over the first
-# half) has never been trained: `dsmarl train` runs the flocking task only. What a PettingZoo
-# spec serves is validation and ShieldedParallelEnv (design §15).
+# Its schedule: 20,000 episodes of 25 steps, window N = 100, the noise decaying over the first
+# half; `dsmarl train` trains it on 8 copies of simple_spread (design §15). Not in
+# reproduce/mpe-spread.yaml, whose learning budget trains §III.A's three methods.
 spec_version: 1
 name: mpe-spread-ds-maddpg-only-phase1
 plugins: [dsmarl.envs.mpe.spread]

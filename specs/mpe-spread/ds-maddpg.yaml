@@ -2,9 +2,9 @@
 # cross (I_cross under MPE's integrator, over surface distances) starting above the largest
 # I_cross measured before a contact under random actions (0.43), the repulsive backup in
 # MPE's action encoding, terminate then intervene.
-# Its schedule (20,000 episodes of 25 steps, window N = 100, the noise decaying over the first
-# half) has never been trained: `dsmarl train` runs the flocking task only. What a PettingZoo
-# spec serves is validation and ShieldedParallelEnv (design §15).
+# Its schedule: 20,000 episodes of 25 steps, window N = 100, the noise decaying over the first
+# half (reproduce/mpe-spread.yaml's learning budget; design §15); `dsmarl train` trains it on
+# 8 copies of simple_spread.
 spec_version: 1
 name: mpe-spread-ds-maddpg
 plugins: [dsmarl.envs.mpe.spread]

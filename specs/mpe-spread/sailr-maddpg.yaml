@@ -1,8 +1,8 @@
 # SAILR-MADDPG on MPE's simple_spread (design §7, §15): SAILR's advantage-based
 # intervention with the same backup as DS-MADDPG.
-# Its schedule (20,000 episodes of 25 steps, window N = 100, the noise decaying over the first
-# half) has never been trained: `dsmarl train` runs the flocking task only. What a PettingZoo
-# spec serves is validation and ShieldedParallelEnv (design §15).
+# Its schedule: 20,000 episodes of 25 steps, window N = 100, the noise decaying over the first
+# half (reproduce/mpe-spread.yaml's learning budget; design §15); `dsmarl train` trains it on
+# 8 copies of simple_spread.
 spec_version: 1
 name: mpe-spread-sailr-maddpg
 plugins: [dsmarl.envs.mpe.spread]

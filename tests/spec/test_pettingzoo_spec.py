@@ -198,6 +198,14 @@ BAD_MPE = [
         "shield.backup.policy",
         "e.g. mpe_repulsive_field",
     ),
+    (
+        "stores the proposal",
+        "  backup: {policy: mpe_repulsive_field}\n",
+        "  backup: {policy: mpe_repulsive_field}\n  intervene_stores: proposed\n",
+        17,
+        "shield.intervene_stores",
+        "crash penalty",
+    ),
 ]
 
 
