@@ -83,11 +83,9 @@ def action_to_force(actions: np.ndarray) -> np.ndarray:
     a = np.asarray(actions)
     if a.dtype.kind != "f":
         a = a.astype(np.float64)
-    a = np.minimum(np.maximum(a, 0), 1)  # ClipOutOfBoundsWrapper's clip; the dtype stays
-    forces = np.empty((*a.shape[:-1], 2))
-    np.subtract(a[..., 2], a[..., 1], out=forces[..., 0])  # the actions' dtype's loop
-    np.subtract(a[..., 4], a[..., 3], out=forces[..., 1])
-    return forces
+    # ClipOutOfBoundsWrapper's clip, in the actions' dtype; then (a2 - a1, a4 - a3) at once
+    pushes = np.minimum(np.maximum(a[..., 1:5], 0), 1)
+    return (pushes[..., 1::2] - pushes[..., 0::2]).astype(np.float64)
 
 
 MPE_CONTINUOUS = ActionMap(
@@ -291,6 +289,24 @@ def _contacts_kernel(rows, others, count, contact):
 
 
 @numba.njit(cache=True, error_model="numpy")
+def _contact_begins_kernel(before, after, others, count, contact):
+    """Per row (an agent): does a contact with some other agent begin between the two rows?"""
+    out = np.zeros(before.shape[0], dtype=np.bool_)
+    for r in range(before.shape[0]):
+        for j in range(count):
+            ax = after[r, others + 2 * j]
+            ay = after[r, others + 2 * j + 1]
+            bx = before[r, others + 2 * j]
+            by = before[r, others + 2 * j + 1]
+            if math.sqrt(ax * ax + ay * ay) < contact and not (
+                math.sqrt(bx * bx + by * by) < contact
+            ):
+                out[r] = True
+                break
+    return out
+
+
+@numba.njit(cache=True, error_model="numpy")
 def _covered_kernel(observations, landmarks, count, radius, ways):
     batch, agents = observations.shape[0], observations.shape[1]
     near = np.empty((agents, count), dtype=np.bool_)
@@ -346,7 +362,16 @@ def spread_outcomes(
     in about 18% of episodes two agents overlap from the reset on, which no action can undo in
     the first step (design §15).
     """
-    began = contacts(next_observations, layout) & ~contacts(observations, layout)
+    before = np.ascontiguousarray(observations, dtype=np.float64)
+    after = np.ascontiguousarray(next_observations, dtype=np.float64)
+    others = layout["others"]
+    began = _contact_begins_kernel(
+        before.reshape(-1, before.shape[-1]),
+        after.reshape(-1, after.shape[-1]),
+        others.start,
+        (others.stop - others.start) // 2,
+        _contact_distance(layout),
+    )  # contacts(after) & ~contacts(before), any other agent, in one pass
     return StepOutcomes(
-        {"cross": began.any(axis=2)}, covered_by_distinct_agents(next_observations, layout)
+        {"cross": began.reshape(after.shape[:2])}, covered_by_distinct_agents(after, layout)
     )
