@@ -17,7 +17,7 @@ from dsmarl.cli import app
 from dsmarl.experiments.recipe import load_recipe
 from dsmarl.experiments.reproduce import reproduce
 from dsmarl.experiments.run_requests import expand
-from dsmarl.spec import SpecError
+from dsmarl.spec import SpecError, load_spec
 
 HERE = Path(__file__).resolve().parent
 RECIPE = HERE / "tiny-recipe.yaml"
@@ -416,6 +416,28 @@ def test_a_budgets_seeds_replace_the_recipes_and_count_extends_them(tmp_path: Pa
     assert choose_seeds(recipe, None, "long") == [4, 7]
     assert choose_seeds(recipe, 3, "long") == [4, 7, 0]
     assert {r.seed for r in expand(recipe, RECIPE, "long", tmp_path)} == {4, 7}
+
+
+def test_a_budget_sets_the_evaluation_warmup_and_checkpoint_fields_it_names(tmp_path: Path):
+    base = load_recipe(RECIPE)
+    plan = base.budgets["test"].model_copy(
+        update={
+            "evaluation_episodes": 7,
+            "periodic_episodes": 3,
+            "num_envs": 5,
+            "warmup": 11,
+            "keep_final_checkpoint": False,
+        }
+    )
+    recipe = base.model_copy(update={"budgets": {"set": plan, "unset": base.budgets["test"]}})
+    for request in expand(recipe, RECIPE, "set", tmp_path):
+        spec = request.spec
+        assert (spec.evaluation.episodes, spec.evaluation.periodic_episodes) == (7, 3)
+        assert (spec.env.num_envs, spec.learner.warmup) == (5, 11)
+        assert spec.logging.keep_final_checkpoint is False
+    unset = expand(recipe, RECIPE, "unset", tmp_path)
+    row_spec = load_spec(RECIPE.parent / base.rows[0].spec)
+    assert unset[0].spec.evaluation == row_spec.evaluation
 
 
 @pytest.mark.slow  # trains or starts processes: the full suite runs it
