@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from dsmarl.experiments.recipe import load_recipe, spec_path
+from dsmarl.experiments.recipe import load_recipe
 from dsmarl.experiments.run_requests import expand
 from dsmarl.spec import SpecError, load_spec
 from dsmarl.training.run_dir import RunDir, run_dir_name
@@ -69,14 +69,24 @@ def test_a_budget_naming_a_path_outside_out_is_refused(tmp_path: Path):
 
 
 def test_the_committed_run_directories_keep_their_names_under_the_rule():
-    """Every recipe at every budget: the spec's name and its file's stem name the same runs."""
+    """Every run directory committed under docs/results/BUDGET is a run some recipe asks for at
+    that budget: a change of the naming rule would leave them behind, and the reports with them."""
+    results = ROOT / "docs" / "results"
+    requested: dict[str, set[Path]] = {}
     for recipe_path in sorted((ROOT / "reproduce").glob("*.yaml")):
         recipe = load_recipe(recipe_path)
         for budget in recipe.budgets:
-            for request in expand(recipe, recipe_path, budget, ROOT / "runs"):
-                row = next(row for row in recipe.rows if row.label == request.label)
-                spec_file = spec_path(recipe_path, row)
-                assert request.run_dir.name == f"{spec_file.stem}-s{request.seed}", request
+            runs = {r.run_dir for r in expand(recipe, recipe_path, budget, results)}
+            requested.setdefault(budget, set()).update(runs)
+    # paper-single/ holds runs of `dsmarl train`, which no recipe names
+    committed = [
+        path.parent
+        for path in sorted(results.glob("*/*/manifest.json"))
+        if path.parent.parent.name in requested
+    ]
+    assert {run.parent.name for run in committed} >= {"paper", "quick"}
+    for run in committed:
+        assert run in requested[run.parent.name], run
 
 
 def test_small_files_from_another_machine_stay_inside_the_run(tmp_path: Path):
