@@ -107,6 +107,8 @@ def test_interrupted_reproduce_finishes_only_what_was_left(local_runs: Path, tmp
         "1",
         "--out",
         str(out),
+        "--rows",
+        "MADDPG",  # one row's two seeds: killed after the first, the second is what is left
     ]
     process = subprocess.Popen(
         command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
@@ -125,15 +127,16 @@ def test_interrupted_reproduce_finishes_only_what_was_left(local_runs: Path, tmp
         for p in out.glob("test/*/eval.json")
         if json.loads((p.parent / "manifest.json").read_text())["status"] == "finished"
     }
-    assert len(finished_before) < 4
+    assert len(finished_before) < 2
 
-    result = reproduce(str(RECIPE), budget="test", jobs=1, out=out)
+    result = reproduce(str(RECIPE), budget="test", jobs=1, out=out, rows=["MADDPG"])
     assert not result.failed
     finished_after = {p.parent.name: p.stat().st_mtime_ns for p in out.glob("test/*/eval.json")}
-    assert len(finished_after) == 4
+    assert sorted(finished_after) == ["tiny-maddpg-s0", "tiny-maddpg-s1"]
     for name, stamp in finished_before.items():
         assert finished_after[name] == stamp  # not trained again
-    assert _eval_files(out) == _eval_files(local_runs)  # and the same numbers
+    local = _eval_files(local_runs)
+    assert _eval_files(out) == {name: local[name] for name in finished_after}  # same numbers
 
 
 @pytest.mark.slow  # trains or starts processes: the full suite runs it
@@ -316,14 +319,12 @@ def test_a_finished_run_whose_spec_differs_only_in_name_counts_as_the_rows(
     assert "1 finished, 3 to train" in result.output
 
 
-@pytest.mark.slow  # trains or starts processes: the full suite runs it
-def test_a_reproduction_moved_away_from_its_recipe_finds_it_by_name(tmp_path, monkeypatch):
-    """runs.json's relative recipe path breaks when only the runs move; the name still finds it."""
+@pytest.fixture(scope="module")
+def one_seed_project(tmp_path_factory) -> Path:
+    """A project with reproduce/tiny.yaml (one seed) and its finished reproduction in runs/."""
     import shutil
 
-    from dsmarl.experiments.recipe_outputs import report_again
-
-    project = tmp_path / "project"
+    project = tmp_path_factory.mktemp("one-seed") / "project"
     (project / "reproduce").mkdir(parents=True)
     (project / "training").mkdir()
     recipe = project / "reproduce" / "tiny.yaml"  # found by name: reproduce/<name>.yaml
@@ -332,7 +333,21 @@ def test_a_reproduction_moved_away_from_its_recipe_finds_it_by_name(tmp_path, mo
     )
     shutil.copy(HERE / "tiny-maddpg.yaml", project / "reproduce" / "tiny-maddpg.yaml")
     shutil.copy(HERE.parent / "training" / "tiny-ds.yaml", project / "training" / "tiny-ds.yaml")
-    reproduce(str(recipe), budget="test", jobs=2, out=project / "runs")
+    assert not reproduce(str(recipe), budget="test", jobs=1, out=project / "runs").failed
+    return project
+
+
+@pytest.mark.slow  # trains or starts processes: the full suite runs it
+def test_a_reproduction_moved_away_from_its_recipe_finds_it_by_name(
+    one_seed_project: Path, tmp_path: Path, monkeypatch
+):
+    """runs.json's relative recipe path breaks when only the runs move; the name still finds it."""
+    import shutil
+
+    from dsmarl.experiments.recipe_outputs import report_again
+
+    project = tmp_path / "project"
+    shutil.copytree(one_seed_project, project)
     moved = tmp_path / "elsewhere" / "runs"
     shutil.move(project / "runs", moved)
     report = moved / "test" / "tiny"
@@ -364,21 +379,14 @@ def test_report_again_warns_of_runs_under_a_label_the_recipe_lost(local_runs: Pa
 
 
 @pytest.mark.slow  # trains or starts processes: the full suite runs it
-def test_a_copied_reproduction_reports_again_byte_for_byte(tmp_path: Path):
+def test_a_copied_reproduction_reports_again_byte_for_byte(one_seed_project: Path, tmp_path):
     """As a committed reproduction in a fresh clone elsewhere: runs.json's paths are relative."""
     import shutil
 
     from dsmarl.experiments.recipe_outputs import report_again
 
     repo = tmp_path / "repo"
-    (repo / "experiments").mkdir(parents=True)
-    (repo / "training").mkdir()
-    for name in ("tiny-recipe.yaml", "tiny-maddpg.yaml"):
-        shutil.copy(HERE / name, repo / "experiments" / name)
-    shutil.copy(HERE.parent / "training" / "tiny-ds.yaml", repo / "training" / "tiny-ds.yaml")
-    recipe = repo / "experiments" / "tiny-recipe.yaml"
-    recipe.write_text(recipe.read_text().replace("seeds: [0, 1]", "seeds: [0]"))
-    reproduce(str(recipe), budget="test", jobs=2, out=repo / "runs")
+    shutil.copytree(one_seed_project, repo)
     clone = tmp_path / "clone"
     shutil.copytree(repo, clone)
     shutil.rmtree(repo)  # nothing may point back at the original
