@@ -1,5 +1,5 @@
-"""Every committed report (Table I and the open choices, at the paper's and the quick budget) says
-what its runs say: each cell's values are its runs' eval.json numbers, each interval the Student
+"""Every committed report (Table I and the open choices at the paper's and the quick budget, MPE's
+simple_spread at its learning budget) says what its runs say: each cell's values are its runs' eval.json numbers, each interval the Student
 t-interval of those values, each verdict the rule of design §11 recomputed here with scipy alone,
 and `dsmarl report` writes report.md, .csv and .json again byte for byte."""
 
@@ -19,11 +19,9 @@ from dsmarl.experiments import recipe_outputs
 from dsmarl.experiments import report as report_module
 
 ROOT = Path(__file__).resolve().parents[2]
-REPORT_DIRS = [
-    ROOT / "docs" / "results" / budget / recipe
-    for budget in ("paper", "quick")
-    for recipe in ("table1", "open-choices")
-]
+# every committed report: docs/results/BUDGET/RECIPE/report.json
+REPORT_DIRS = sorted(path.parent for path in (ROOT / "docs" / "results").glob("*/*/report.json"))
+assert len(REPORT_DIRS) >= 4, REPORT_DIRS  # Table I and the open choices at two budgets, at least
 COLUMNS = {
     "final_success": lambda e: e["shielded"]["success_rate"],
     "final_unsafety": lambda e: e["shielded"]["unsafety_rate"],
@@ -108,7 +106,8 @@ def test_each_verdict_is_the_rule_recomputed_from_eval_json(report_dir: Path):
         tested.append(claim)
         differences.append(float(left.mean() - right.mean()) - margin)
         p_values.append(float(result.pvalue))
-    assert tested, "no claim of the report has a test"
+    # a one-seed report (the SAILR eta sweep) has no test; any other must test some claim
+    assert tested or len(report["seeds"]) < 2, "no claim of the report has a test"
     for claim, difference, p in zip(tested, differences, _holm(p_values), strict=True):
         expected = "undecided"
         if p < 0.05:
