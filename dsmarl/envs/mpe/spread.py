@@ -83,9 +83,28 @@ def action_to_force(actions: np.ndarray) -> np.ndarray:
     a = np.asarray(actions)
     if a.dtype.kind != "f":
         a = a.astype(np.float64)
-    # ClipOutOfBoundsWrapper's clip, in the actions' dtype; then (a2 - a1, a4 - a3) at once
-    pushes = np.minimum(np.maximum(a[..., 1:5], 0), 1)
-    return (pushes[..., 1::2] - pushes[..., 0::2]).astype(np.float64)
+    if a.dtype not in (np.float32, np.float64):  # float16 and the like: numpy's own loops
+        pushes = np.minimum(np.maximum(a[..., 1:5], 0), 1)
+        return (pushes[..., 1::2] - pushes[..., 0::2]).astype(np.float64)
+    rows = np.ascontiguousarray(a).reshape(-1, a.shape[-1])
+    forces = _pushes_kernel(rows, a.dtype == np.float32)
+    return forces.reshape(*a.shape[:-1], 2)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _pushes_kernel(rows, in_float32):
+    """Clip each action to [0, 1] (ClipOutOfBoundsWrapper) and take (a2 - a1, a4 - a3). For
+    float32 actions the difference is rounded to float32, as MPE's float32 subtraction rounds:
+    the float64 difference of two float32 numbers in [0, 1] is exact, so rounding it once gives
+    the float32 result bit for bit."""
+    out = np.empty((rows.shape[0], 2))
+    for r in range(rows.shape[0]):
+        for axis in range(2):
+            minus = min(max(np.float64(rows[r, 1 + 2 * axis]), 0.0), 1.0)
+            plus = min(max(np.float64(rows[r, 2 + 2 * axis]), 0.0), 1.0)
+            difference = plus - minus
+            out[r, axis] = np.float32(difference) if in_float32 else difference
+    return out
 
 
 MPE_CONTINUOUS = ActionMap(
