@@ -234,10 +234,9 @@ def render_run(
             raise RunInputError("--policy picks a built-in policy; a run directory brings its own")
         spec, act = shielded_policy(run_dir, shield=shield)
         if spec.env.kind != "flocking":
-            raise RunInputError(
-                f"dsmarl render draws the flocking task; {run_dir} trained on a PettingZoo task "
-                f"({spec.env.factory}): render it with that environment's own render_mode"
-            )
+            from dsmarl.envs.pettingzoo_render import render_pettingzoo_gif
+
+            return render_pettingzoo_gif(out, spec.env, act, episodes, seed)
         return render_gif(
             out, act, episodes, seed, spec.env.task_options(), overridden=act.overridden
         )

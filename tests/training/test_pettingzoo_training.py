@@ -101,11 +101,15 @@ def test_sigkill_then_resume_gives_the_uninterrupted_numbers(
     assert numbers(run) == numbers(mpe_reference)
 
 
-def test_dsmarl_eval_reads_the_run_and_render_refuses_it_clearly(mpe_reference: Path, tmp_path):
+def test_dsmarl_eval_and_render_read_the_run(mpe_reference: Path, tmp_path):
+    from PIL import Image
+
     runner = CliRunner()
     evaluated = runner.invoke(app, ["eval", str(mpe_reference), "--episodes", "10"])
     assert evaluated.exit_code == 0, evaluated.output
     assert "success_rate" in evaluated.output
-    rendered = runner.invoke(app, ["render", str(mpe_reference), "--out", str(tmp_path / "a.gif")])
-    assert rendered.exit_code == 2
-    assert "PettingZoo task" in rendered.output and not (tmp_path / "a.gif").exists()
+    gif = tmp_path / "a.gif"
+    rendered = runner.invoke(app, ["render", str(mpe_reference), "--out", str(gif)])
+    assert rendered.exit_code == 0, rendered.output
+    with Image.open(gif) as image:  # MPE's own renderer: the reset's frame, then one per step
+        assert image.size == (700, 700) and image.n_frames > 10
