@@ -182,8 +182,11 @@ def untested_claims(report: Report) -> list[str]:
 
 
 def _beyond_paper_section(report: Report) -> list[str]:
+    title = "Beyond the paper (not in the paper's Table I)"
+    if not has_paper_values(report):
+        title = "Shielded and unshielded final policies"
     out = [
-        "### Beyond the paper (not in the paper's Table I)",
+        f"### {title}",
         "",
         "Every policy's final rates with its own execution-time shield and without any shield, "
         "and the plain-trained policies evaluated under the DS variant's final shield of the "
@@ -314,14 +317,20 @@ def _md_escape(text: str) -> str:
     return text.replace("|", "\\|")
 
 
+def has_paper_values(report: Report) -> bool:
+    """Does the paper give a number for some cell? (Not for a task it never ran, MPE's.)"""
+    return any(cell.paper is not None for row in report.rows for cell in row.cells.values())
+
+
 def report_markdown(report: Report) -> str:
     """The report as Markdown that reads well in a GitHub README."""
-    out = [f"## {report.name}: ours vs the paper", ""]
+    beside_paper = has_paper_values(report)
+    out = [f"## {report.name}: ours vs the paper" if beside_paper else f"## {report.name}", ""]
     if report.description:
         out += [_md_escape(report.description), ""]
     header = ["Algorithm"]
     for column in COLUMNS:
-        header += [COLUMN_TITLES[column], "paper (ours − paper)"]
+        header += [COLUMN_TITLES[column], "paper (ours − paper)"][: 2 if beside_paper else 1]
     header.append("seeds")
     out += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for row in report.rows:
@@ -329,8 +338,9 @@ def report_markdown(report: Report) -> str:
         for column in COLUMNS:
             cell = row.cells[column]
             cells.append(format_interval(cell.interval) + seed_note(cell, row))
-            paper = _fmt(cell.paper)
-            cells.append(paper if cell.diff is None else f"{paper} ({cell.diff:+.3f})")
+            if beside_paper:
+                paper = _fmt(cell.paper)
+                cells.append(paper if cell.diff is None else f"{paper} ({cell.diff:+.3f})")
         cells.append(row_seeds(row))
         out.append("| " + " | ".join(cells) + " |")
     out += ["", budget_line(report) + ".", "", method_line(report), ""]

@@ -17,6 +17,7 @@ from dsmarl.experiments.report_format import (
     claim_summary,
     extra_cells,
     format_interval,
+    has_paper_values,
     method_line,
     missing_runs,
     row_seeds,
@@ -56,7 +57,8 @@ def _rich_claims(report: Report) -> Table:
 
 def render_report(report: Report, console: Console) -> None:
     """Print the report: Table I with the paper beside each cell, the extra table, the claims."""
-    main = Table(title=f"{report.name}: ours vs the paper", title_justify="left", show_lines=True)
+    title = f"{report.name}: ours vs the paper" if has_paper_values(report) else report.name
+    main = Table(title=title, title_justify="left", show_lines=True)
     main.add_column("Algorithm", style="bold")
     for column in COLUMNS:
         main.add_column(COLUMN_TITLES[column])

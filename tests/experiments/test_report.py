@@ -300,3 +300,26 @@ def test_render_shows_ours_beside_the_paper(report):
     assert "Beyond the paper" in text and "Claims of the paper" in text
     assert "missing" in text and "t-interval over 1-2 seeds" in text
     assert "Holm" in text and "fewer than 2 seeds" in text
+
+
+def test_a_recipe_without_paper_values_reports_no_paper_columns(tiny_runs):
+    """A task the paper never ran (MPE's simple_spread): no 'paper' columns, no empty cells."""
+    base = load_recipe(TABLE1)
+    rows = [row.model_copy(update={"paper": type(row.paper)()}) for row in base.rows]
+    recipe = base.model_copy(update={"rows": rows})
+    report = collect(recipe, _runs(tiny_runs), _extra(tiny_runs), budget="smoke", seeds=[0, 1])
+    markdown = report_markdown(report)
+    assert markdown.startswith(f"## {report.name}\n") and "paper (ours" not in markdown
+    assert (
+        "| Algorithm | Final success rate | Final unsafety rate | Total unsafety rate | seeds |"
+        in (markdown)
+    )
+    assert "### Shielded and unshielded final policies" in markdown
+    assert "Claims of the paper" in markdown  # the claims are still the paper's
+    console = Console(record=True, width=200)
+    render_report(report, console)
+    assert "ours vs the paper" not in console.export_text()
+    with_paper = report_markdown(
+        collect(base, _runs(tiny_runs), _extra(tiny_runs), budget="smoke", seeds=[0, 1])
+    )
+    assert "ours vs the paper" in with_paper and "paper (ours − paper)" in with_paper
