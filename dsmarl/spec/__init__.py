@@ -27,7 +27,7 @@ from dsmarl.spec.experiment import (
 )
 from dsmarl.spec.learner import LearnerSpec, NoiseSpec
 from dsmarl.spec.pettingzoo_env import spec_directory
-from dsmarl.spec.plugins import import_plugins, resolve_plugin_files
+from dsmarl.spec.plugins import import_plugins, refuse_untrusted_factory, resolve_plugin_files
 from dsmarl.spec.shield import BackupSpec, CategorySpec, SailrSpec, ShieldSpec, ThresholdSpec
 from dsmarl.spec.yaml_io import (
     dump_yaml,
@@ -103,6 +103,8 @@ def _build(data: dict, marks: dict, source: str, base_dir: Path, trusted: bool) 
     if "plugins" in data:
         data = {**data, "plugins": resolve_plugin_files(data["plugins"], base_dir)}
     import_plugins(data.get("plugins", []), source, marks, trusted=trusted)
+    if not trusted:
+        refuse_untrusted_factory(data.get("env"), source, marks, base_dir)
     with spec_directory(base_dir):  # an env factory file resolves next to the spec, as plugins do
         return validate_data(data, marks, ExperimentSpec, source)
 

@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from dsmarl.spec.errors import located
-from dsmarl.spec.plugins import import_file
+from dsmarl.spec.plugins import FACTORY_PREFIX, import_file
 
 PROBE_STEPS = 10_000  # validation checks at most this many steps of its one episode
 
@@ -53,7 +53,7 @@ def resolve_factory(target: str) -> Callable[..., Any]:
         )
     try:
         if where.endswith(".py"):
-            module = import_file(Path(where).resolve(), prefix="dsmarl_factory")
+            module = import_file(Path(where).resolve(), prefix=FACTORY_PREFIX)
         else:
             module = importlib.import_module(where)
     except Exception as error:  # the module's own error is the user's to see

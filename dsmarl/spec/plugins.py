@@ -115,6 +115,29 @@ def import_plugins(
             ) from None
 
 
+FACTORY_PREFIX = "dsmarl_factory"  # module names of env factory files (spec/pettingzoo_probe.py)
+
+
+def refuse_untrusted_factory(env: Any, source: str, marks: dict, base_dir: Path) -> None:
+    """A run directory's spec (trusted=False): a PettingZoo task's factory file runs code when
+    validation builds the environment, so it needs the trust a plugin file does, unless it has
+    run in this process already."""
+    if plugins_trusted() or not isinstance(env, dict) or not isinstance(env.get("factory"), str):
+        return
+    where = env["factory"].rpartition(":")[0]
+    if not is_file_plugin(where):
+        return
+    file = (base_dir / where).resolve()
+    if file.is_file() and _module_name(file, FACTORY_PREFIX) in sys.modules:
+        return
+    raise error_at(
+        source, marks, ("env", "factory"),
+        f"this run's spec names an env factory file whose code would run when imported: "
+        f"{where}; pass --trust-plugins (or set {TRUST_VARIABLE}=1) if you trust where the run "
+        "directory comes from",
+    )  # fmt: skip
+
+
 def _import_one(plugin: str) -> None:
     if not is_file_plugin(plugin):
         importlib.import_module(plugin)

@@ -1,4 +1,5 @@
-"""A run's copies of the plugin files its spec names: RUN/plugins/NAME.py (design §9).
+"""A run's copies of the plugin files its spec names, and of a PettingZoo task's factory file:
+RUN/plugins/NAME.py (design §9).
 
 The run's spec.yaml names the copies (`plugins/NAME.py`, relative to the run directory) and the
 manifest their SHA-256, so eval, render, report and resume need nothing outside the directory
@@ -33,27 +34,37 @@ class PluginCopy:
 
 
 def plan_copies(spec: ExperimentSpec) -> tuple[ExperimentSpec, list[PluginCopy]]:
-    """The spec as the run directory stores it (plugin files named by their copies), and the
-    copies to make. The spec's plugin files are absolute (dsmarl.spec.load_spec makes them so)."""
+    """The spec as the run directory stores it (plugin files, and a PettingZoo task's factory
+    file, named by their copies), and the copies to make. The spec's files are absolute
+    (dsmarl.spec.load_spec makes them so)."""
     copies: dict[str, PluginCopy] = {}
     entries = []
     for plugin in spec.plugins:
         if not is_file_plugin(plugin):
             entries.append(plugin)
             continue
-        source = Path(plugin)
-        if not source.is_file():
-            raise PluginCopyError(f"plugin {plugin}: no such file")
-        copy = PluginCopy(source, source.name, file_hash(source))
-        other = copies.get(copy.name)
-        if other is not None and other.source.resolve() != source.resolve():
-            raise PluginCopyError(
-                f"plugins {other.source} and {source} share the file name {copy.name}; a run "
-                "directory keeps one copy of each, so rename one of them"
-            )
-        copies[copy.name] = copy
-        entries.append(copy.entry)
-    return spec.model_copy(update={"plugins": entries}), list(copies.values())
+        entries.append(_add_copy(copies, Path(plugin), f"plugin {plugin}").entry)
+    stored = spec.model_copy(update={"plugins": entries})
+    where, _, name = getattr(spec.env, "factory", "").rpartition(":")
+    if is_file_plugin(where):
+        copy = _add_copy(copies, Path(where), f"env factory {spec.env.factory}")
+        env = spec.env.model_copy(update={"factory": f"{copy.entry}:{name}"})
+        stored = stored.model_copy(update={"env": env})
+    return stored, list(copies.values())
+
+
+def _add_copy(copies: dict[str, PluginCopy], source: Path, what: str) -> PluginCopy:
+    if not source.is_file():
+        raise PluginCopyError(f"{what}: no such file")
+    copy = PluginCopy(source, source.name, file_hash(source))
+    other = copies.get(copy.name)
+    if other is not None and other.source.resolve() != source.resolve():
+        raise PluginCopyError(
+            f"{other.source} and {source} share the file name {copy.name}; a run directory "
+            "keeps one copy of each, so rename one of them"
+        )
+    copies[copy.name] = copy
+    return copy
 
 
 def check_copies(run: RunDir, copies: list[PluginCopy]) -> None:

@@ -113,3 +113,59 @@ def test_dsmarl_eval_and_render_read_the_run(mpe_reference: Path, tmp_path):
     assert rendered.exit_code == 0, rendered.output
     with Image.open(gif) as image:  # MPE's own renderer: the reset's frame, then one per step
         assert image.size == (700, 700) and image.n_frames > 10
+
+
+POINTS = HERE.parent / "spec" / "pettingzoo_envs.py"
+POINT_SPEC = """\
+spec_version: 1
+name: points-run
+env:
+  kind: pettingzoo
+  factory: envs/points_env.py:make
+  num_envs: 2
+  observation: {position: [0, 2], velocity: [2, 4]}
+  action_map: force
+  motion: {dt: 0.1, damping: 0.5, sensitivity: 1.0, mass: 1.0}
+  outcomes: {events: {cross: touch}, success: home}
+learner: {batch_size: 8, warmup: 16, update_every: 4, hidden_sizes: [8]}
+shield:
+  kind: none
+  categories:
+    - {name: cross, metric: agent_clearance, threshold: {initial: 0.2}}
+  window: 2
+schedule:
+  - {mode: none, episodes: 6}
+evaluation: {episodes: 4, every_windows: 0}
+"""
+
+
+@pytest.mark.slow  # starts a process: the trust check of a factory that has not run in it
+def test_a_factory_file_is_copied_into_the_run_which_works_moved_and_only_when_trusted(
+    tmp_path: Path, monkeypatch
+):
+    import shutil
+
+    (tmp_path / "project" / "envs").mkdir(parents=True)
+    shutil.copy(POINTS, tmp_path / "project" / "envs" / "points_env.py")
+    (tmp_path / "project" / "points.yaml").write_text(POINT_SPEC)
+    run = tmp_path / "project" / "run"
+    train(load_spec(tmp_path / "project" / "points.yaml"), run, threads=1)
+    stored = (run / "spec.yaml").read_text()
+    assert "factory: plugins/points_env.py:make" in stored and str(tmp_path) not in stored
+    manifest = RunDir(run).manifest()
+    assert list(manifest["plugins"]) == ["plugins/points_env.py"]
+    assert (run / "plugins" / "points_env.py").read_bytes() == POINTS.read_bytes()
+
+    moved = tmp_path / "elsewhere" / "run"
+    shutil.move(run, moved)
+    shutil.rmtree(tmp_path / "project")  # the run needs nothing it does not hold
+    monkeypatch.chdir(tmp_path)
+    command = [sys.executable, "-m", "dsmarl", "eval", str(moved), "--episodes", "2"]
+    environ = {k: v for k, v in os.environ.items() if k != "DSMARL_TRUST_PLUGINS"}
+    refused = subprocess.run(command, capture_output=True, text=True, env=environ)
+    assert refused.returncode == 2
+    assert "field env.factory" in refused.stderr and "--trust-plugins" in refused.stderr
+    monkeypatch.setenv("DSMARL_TRUST_PLUGINS", "1")
+    trusted = CliRunner().invoke(app, command[3:])
+    assert trusted.exit_code == 0, trusted.output
+    assert "success_rate" in trusted.output
