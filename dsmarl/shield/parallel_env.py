@@ -135,7 +135,10 @@ class ShieldedParallelEnv(ParallelEnv):
         if missing:
             raise ValueError(f"no action for {', '.join(missing)}; the shield judges every agent")
         agents = self.possible_agents
-        proposed = np.array([self._proposal(actions, a) for a in agents])[None]
+        if len(live) == len(agents):
+            proposed = np.array([[actions[a] for a in agents]])
+        else:  # finished agents propose the zero force
+            proposed = np.array([self._proposal(actions, a) for a in agents])[None]
         forces = self.action_map.to_force(proposed)
         decision = self.shield.apply(self._observations, forces, self._thresholds, self.mode)
         if decision.terminate[0]:
@@ -193,7 +196,9 @@ class ShieldedParallelEnv(ParallelEnv):
         return self.action_map.to_action(np.zeros(2)).astype(self.action_spaces[agent].dtype)
 
     def _report(self, overridden: bool, unsafe: list[bool], terminated: bool = False) -> dict:
-        judged = tuple(name for name, flag in zip(self._names, unsafe, strict=True) if flag)
+        judged = ()
+        if True in unsafe:
+            judged = tuple(name for name, flag in zip(self._names, unsafe, strict=True) if flag)
         return {"overridden": overridden, "unsafe": judged, "terminated": terminated}
 
     def _terminate(self, live: list[str], unsafe: np.ndarray):
