@@ -11,7 +11,10 @@ initial threshold (0.5: about a quarter of the agents overridden, the backup run
 a low one (0.1: few overridden), and in intervene mode with Eq. (1) adapting the thresholds
 (which adds the outcome function to every step).  Short blocks of episodes alternate between
 raw and shielded so other load on the machine hits both alike; the minimum over blocks is the
-least-disturbed estimate (the verdict uses it), the median is printed beside it.
+least-disturbed estimate (the verdict uses it), the median is printed beside it. Beside them,
+the wrapper's own time: within the shielded blocks, the time outside the wrapped environment's
+step and reset, over the time inside them (one process, the same steps: other load on the
+machine hardly moves it).
 
 Run: python benchmarks/pettingzoo_shield_overhead.py [--episodes 4] [--repeats 15]
          [--clock cpu|wall]
@@ -52,6 +55,26 @@ def _actions(env, episodes: int) -> list[list[dict[str, np.ndarray]]]:
         ]
         for _ in range(episodes)
     ]
+
+
+class _InnerClock:
+    """Accumulates the time spent inside the wrapped environment's step and reset."""
+
+    def __init__(self, shielded) -> None:
+        self.seconds = 0.0
+        inner = shielded.env
+        for name in ("step", "reset"):
+            setattr(inner, name, self._timed(getattr(inner, name)))
+
+    def _timed(self, method):
+        def timed(*args, **kwargs):
+            start = _clock()
+            try:
+                return method(*args, **kwargs)
+            finally:
+                self.seconds += _clock() - start
+
+        return timed
 
 
 def _time_episodes(env, plan: list[list[dict[str, np.ndarray]]]) -> float:
@@ -101,11 +124,19 @@ def main() -> None:
     worst = 0.0
     for label, env in shielded.items():
         times_raw, times_shielded, overridden = [], [], []
+        inner = _InnerClock(env)
         for _ in range(args.repeats):
             times_raw.append(_time_episodes(raw, plan))
             times_shielded.append(_time_episodes(env, plan))
+        block_steps = sum(len(actions) for actions in plan)  # every episode runs to its end
+        steps = args.repeats * block_steps
+        own = (sum(times_shielded) * block_steps - inner.seconds) / steps  # per step
         overridden = _override_rate(env, plan)
-        print(f"{label}: {overridden:.1%} of agent-steps overridden")
+        print(
+            f"{label}: {overridden:.1%} of agent-steps overridden; the wrapper's own time "
+            f"{own * 1e6:.1f} us per step = {own / (inner.seconds / steps):.3f} of the wrapped "
+            "environment's"
+        )
         for name, pick in (("min", min), ("median", statistics.median)):
             t_raw, t_shielded = pick(times_raw), pick(times_shielded)
             ratio = (t_shielded - t_raw) / t_raw
