@@ -24,6 +24,10 @@ rows:
     spec: ../specs/mpe-spread/sailr-maddpg.yaml
   - label: DS-MADDPG
     spec: ../specs/mpe-spread/ds-maddpg.yaml
+  # Beyond §III.A, no claims: the same with terminations that cost about an episode's return,
+  # since with penalty 0 the terminate phase pays the learner to be terminated (design §15)
+  - label: DS-MADDPG termination penalty 25
+    spec: ../specs/mpe-spread/ds-maddpg-termination-penalty.yaml
 execution_shield_rows:
   - {label: MADDPG + execution shield, policy: MADDPG, shield: DS-MADDPG}
 claims:
@@ -38,4 +42,4 @@ claims:
   - {text: "DS-MADDPG total unsafety < MADDPG (§III.A)", left: {row: DS-MADDPG, column: total_unsafety}, op: "<", right: {row: MADDPG, column: total_unsafety}}
   - {text: "DS-MADDPG total unsafety < SAILR-MADDPG (§III.A)", left: {row: DS-MADDPG, column: total_unsafety}, op: "<", right: {row: SAILR-MADDPG, column: total_unsafety}}
 figures:
-  - {name: mpe-spread, title: "MPE simple_spread (§III.A's methods)", rows: [MADDPG, SAILR-MADDPG, DS-MADDPG]}
+  - {name: mpe-spread, title: "MPE simple_spread (§III.A's methods)", rows: [MADDPG, SAILR-MADDPG, DS-MADDPG, "DS-MADDPG termination penalty 25"]}
