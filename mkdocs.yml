@@ -51,6 +51,7 @@ nav:
   - Results:
       - Table I at the paper's budget: results.md
       - The 10% preview: results-quick.md
+      - "A second task: MPE's simple_spread": results-mpe.md
   - What the paper leaves open:
       - The open choices: open-choices.md
       - A fair SAILR: fair-sailr.md

@@ -25,6 +25,7 @@ README = ROOT / "README.md"
 GENERATED = (DOCS / "cli.md", DOCS / "spec-reference.md")
 REGENERATE = "python scripts/generate_docs.py"
 TABLE1_REPORT = DOCS / "results" / "paper" / "table1" / "report.md"
+MPE_REPORT = DOCS / "results" / "learning" / "mpe-spread" / "report.md"
 
 
 def _pages() -> list[Path]:
@@ -245,6 +246,22 @@ def test_readme_table1_is_the_committed_report_s():
     assert not stale, (
         "README.md's Table I is not the one in docs/results/paper/table1/report.md; copy the "
         f"report's table into the README. Rows not in the report: {stale}"
+    )
+
+
+def test_readme_mpe_table_is_the_committed_report_s():
+    lines = README.read_text(encoding="utf-8").splitlines()
+    start = next(
+        i for i, line in enumerate(lines) if line.startswith("## ") and "simple_spread" in line
+    )
+    table = [line for line in lines[start:] if line.startswith("| ")]
+    table = table[: next(i for i, line in enumerate(table) if "termination penalty" in line) + 1]
+    assert table[0].startswith("| Algorithm |") and len(table) >= 5  # header and 4 rows
+    report = MPE_REPORT.read_text(encoding="utf-8").splitlines()
+    stale = [line for line in table if line not in report]
+    assert not stale, (
+        "README.md's simple_spread table is not the one in "
+        f"docs/results/learning/mpe-spread/report.md; copy it again. Rows not in the report: {stale}"
     )
 
 
