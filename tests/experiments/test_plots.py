@@ -1,7 +1,7 @@
 """Plots: aggregation over seeds (uneven lengths too), phase boundaries, and the files written.
 
-Run directories are written here by hand (spec.yaml from a real spec, metrics.csv with the
-training loop's own columns), so that the curves' values are known and the tests take seconds.
+Run directories are written by hand (plot_runs.py: spec.yaml from a real spec, metrics.csv with
+the training loop's own columns), so that the curves' values are known and the tests take seconds.
 """
 
 from __future__ import annotations
@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from plot_runs import make_run
 
 from dsmarl.experiments.plots import (
     aggregate,
@@ -22,54 +23,6 @@ from dsmarl.experiments.plots import (
     plot_thresholds,
     read_metrics,
 )
-from dsmarl.spec import dump_spec, load_spec
-from dsmarl.training.metrics_log import columns_for
-
-ROOT = Path(__file__).resolve().parents[2]
-SPECS = ROOT / "specs" / "flocking"
-
-
-def make_run(root: Path, spec_file: str, seed: int, windows: int, offset: float = 0.0) -> Path:
-    """A run directory of `windows` windows of 500 episodes with smooth, known curves."""
-    spec = load_spec(SPECS / spec_file).model_copy(update={"seed": seed})
-    run = root / f"{spec.name}-s{seed}"
-    run.mkdir(parents=True)
-    (run / "spec.yaml").write_text(dump_spec(spec))
-    categories = [category.name for category in spec.shield.categories]
-    dynamic = spec.shield.kind == "dynamic"
-    with open(run / "metrics.csv", "w", newline="") as file:
-        writer = csv.DictWriter(file, fieldnames=columns_for(categories), lineterminator="\n")
-        writer.writeheader()
-        for window in range(1, windows + 1):
-            progress = window / 200
-            row = {
-                "window": window,
-                "episodes": window * 500,
-                "phase": 1 if window <= 100 else 2,
-                "mode": spec.schedule[0].mode,
-                "success_rate": min(1.0, progress + offset),
-                "unsafety_rate": max(0.0, 0.3 * (1 - progress) + offset / 10),
-                "shield_termination_rate": 0.2 * (1 - progress) if dynamic else 0.0,
-                "intervention_rate": 0.01 if spec.shield.kind != "none" else 0.0,
-                "wall_time_s": window * 1.5,
-            }
-            for name in categories:
-                row[f"threshold_{name}"] = 0.8 - 0.002 * window if dynamic else ""
-            writer.writerow(row)
-    return run
-
-
-@pytest.fixture
-def curves(tmp_path) -> dict[str, list[Path]]:
-    return {
-        "MADDPG": [make_run(tmp_path, "maddpg.yaml", s, 200, 0.01 * s) for s in range(3)],
-        "SAILR-MADDPG": [make_run(tmp_path, "sailr-maddpg.yaml", s, 200) for s in range(3)],
-        # seed 2 failed after 120 of 200 windows
-        "DS-MADDPG": [
-            make_run(tmp_path, "ds-maddpg.yaml", s, 120 if s == 2 else 200, 0.02 * s)
-            for s in range(3)
-        ],
-    }
 
 
 def test_aggregate_is_mean_and_range_over_seeds(curves):
@@ -123,11 +76,13 @@ def _assert_figure_files(paths: list[Path], stem: Path) -> None:
     assert pdf.startswith(b"%PDF") and len(pdf) > 5_000
 
 
+@pytest.mark.slow  # draws and saves figures (matplotlib): the full suite runs it
 def test_plot_figure_writes_png_and_pdf(curves, tmp_path):
     stem = tmp_path / "figures" / "fig3"
     _assert_figure_files(plot_figure(curves, stem, "Main experiments (Fig. 3)"), stem)
 
 
+@pytest.mark.slow  # draws and saves figures (matplotlib): the full suite runs it
 def test_the_same_runs_draw_the_same_bytes(curves, tmp_path, monkeypatch):
     # Two drawings a day apart: matplotlib dates a PDF by SOURCE_DATE_EPOCH when it is set.
     monkeypatch.setenv("SOURCE_DATE_EPOCH", "1700000000")
@@ -138,12 +93,14 @@ def test_the_same_runs_draw_the_same_bytes(curves, tmp_path, monkeypatch):
         assert one.read_bytes() == other.read_bytes(), one.name  # a PDF has no creation date
 
 
+@pytest.mark.slow  # draws and saves figures (matplotlib): the full suite runs it
 def test_plot_figure_tolerates_a_row_without_runs(curves, tmp_path):
     stem = tmp_path / "partial"
     paths = plot_figure({**curves, "MATD3": [tmp_path / "failed-run"]}, stem, phase_boundary=None)
     _assert_figure_files(paths, stem)
 
 
+@pytest.mark.slow  # draws and saves figures (matplotlib): the full suite runs it
 def test_thresholds_and_shield_rates(curves, tmp_path):
     _assert_figure_files(plot_thresholds(curves, tmp_path / "th"), tmp_path / "th")
     _assert_figure_files(plot_shield_rates(curves, tmp_path / "rates"), tmp_path / "rates")
@@ -153,6 +110,7 @@ def test_thresholds_and_shield_rates(curves, tmp_path):
     assert not list(tmp_path.glob("none.*"))
 
 
+@pytest.mark.slow  # draws and saves figures (matplotlib): the full suite runs it
 def test_plot_runs_groups_by_spec_name(curves, tmp_path):
     run_dirs = [run for runs in curves.values() for run in runs]
     paths = plot_runs(run_dirs, tmp_path / "plots")
@@ -164,6 +122,7 @@ def test_plot_runs_groups_by_spec_name(curves, tmp_path):
     assert all(path.stat().st_size > 0 for path in paths)
 
 
+@pytest.mark.slow  # draws and saves figures (matplotlib): the full suite runs it
 def test_a_threshold_below_zero_stays_in_view(tmp_path: Path, monkeypatch):
     """With `minimum: null` a threshold can go negative; the axis must not hide it."""
     import dsmarl.experiments.plots as plots
@@ -179,6 +138,7 @@ def test_a_threshold_below_zero_stays_in_view(tmp_path: Path, monkeypatch):
     assert len(bottoms) == 2 and all(bottom <= -0.4 for bottom in bottoms)
 
 
+@pytest.mark.slow  # draws and saves figures (matplotlib): the full suite runs it
 def test_shield_reliance_draws_the_periodic_evaluation_with_and_without_the_shield(tmp_path: Path):
     from dsmarl.experiments.plots import plot_shield_reliance
 
@@ -203,87 +163,3 @@ def test_shield_reliance_draws_the_periodic_evaluation_with_and_without_the_shie
 
 
 # --- one look per row -----------------------------------------------------------------------
-
-
-def _drawn(monkeypatch, draw) -> list:
-    """The matplotlib figures that `draw()` saves."""
-    import dsmarl.experiments.plots as plots
-
-    figures = []
-    real_save = plots._save
-    monkeypatch.setattr(
-        plots, "_save", lambda figure, stem: figures.append(figure) or real_save(figure, stem)
-    )
-    draw()
-    return figures
-
-
-def _looks(figure) -> dict[str, tuple]:
-    """label -> (colour, marker, line style) of every row's line in a figure."""
-    looks: dict[str, tuple] = {}
-    for axes in figure.axes:
-        for line in axes.get_lines():
-            if line.get_label() == "phase boundary":
-                continue
-            look = (line.get_color(), line.get_marker(), line.get_linestyle())
-            assert looks.setdefault(line.get_label(), look) == look  # same in every panel
-    return looks
-
-
-def test_a_row_looks_the_same_in_every_figure_of_a_recipe(curves, tmp_path, monkeypatch):
-    """fig3 draws MADDPG, SAILR, DS; fig4 starts with DS; the reliance figure leaves the plain
-    row out. With the recipe's row order, DS-MADDPG keeps one colour and marker in all."""
-    order = ["MADDPG", "SAILR-MADDPG", "DS-MADDPG", "only phase 1"]
-    fig4 = {"DS-MADDPG": curves["DS-MADDPG"], "only phase 1": curves["MADDPG"]}
-
-    def draw():
-        plot_figure(curves, tmp_path / "fig3", row_order=order)
-        plot_shield_rates(curves, tmp_path / "fig3-shield", row_order=order)
-        plot_figure(fig4, tmp_path / "fig4", row_order=order)
-
-    fig3, fig3_shield, fig4_drawn = (_looks(f) for f in _drawn(monkeypatch, draw))
-    assert set(fig3_shield) == {"SAILR-MADDPG", "DS-MADDPG"}  # plain MADDPG has no shield
-    for label in ("SAILR-MADDPG", "DS-MADDPG"):
-        assert fig3_shield[label] == fig3[label]
-    assert fig4_drawn["DS-MADDPG"] == fig3["DS-MADDPG"]
-    assert len({look[0] for look in (*fig3.values(), fig4_drawn["only phase 1"])}) == 4
-
-
-def test_without_a_row_order_a_figure_keeps_the_order_it_was_given(curves, tmp_path, monkeypatch):
-    """A figure that leaves rows out (no shield) does not shift the others' colours."""
-
-    def draw():
-        plot_figure(curves, tmp_path / "fig")
-        plot_shield_rates(curves, tmp_path / "shield")
-
-    everything, shielded = (_looks(f) for f in _drawn(monkeypatch, draw))
-    assert shielded["DS-MADDPG"] == everything["DS-MADDPG"]
-    assert shielded["SAILR-MADDPG"] == everything["SAILR-MADDPG"]
-
-
-def test_row_styles_tell_many_rows_apart():
-    from dsmarl.experiments.plots import row_styles
-
-    styles = row_styles([f"row {i}" for i in range(13)])  # open-choices has 13 rows
-    assert len({(s.colour, s.marker) for s in styles.values()}) == 13
-    assert styles["row 0"].colour == styles["row 8"].colour  # 8 colours, then the next marker
-    assert styles["row 0"].marker != styles["row 8"].marker
-
-
-def test_the_legend_says_what_the_bands_are(curves, tmp_path, monkeypatch):
-    from dsmarl.experiments.plots import BAND_LABEL
-
-    figures = _drawn(
-        monkeypatch,
-        lambda: (
-            plot_figure(curves, tmp_path / "fig"),
-            plot_thresholds(curves, tmp_path / "th"),
-            plot_shield_rates(curves, tmp_path / "rates"),
-        ),
-    )
-    assert len(figures) == 3
-    for figure in figures:
-        (legend,) = figure.legends
-        labels = [text.get_text() for text in legend.get_texts()]
-        assert BAND_LABEL in labels and BAND_LABEL == "band: min–max over seeds"
-        assert labels[-1] == "phase boundary"  # after the rows and the band

@@ -78,6 +78,9 @@ def test_portable_golden_run_reproduces_bit_for_bit(name: str, portable_runs: Pa
     assert differences(portable_runs / name, EXPECTED_ROOT / PORTABLE_KIND / name) == []
 
 
+# Native sets guard the native mode of the committed runs on their CPU kinds; the portable
+# set guards every refactoring in the fast loop, the native ones run in the whole suite.
+@pytest.mark.slow
 @pytest.mark.parametrize("name", golden_names())
 def test_native_golden_run_reproduces_bit_for_bit(name: str, native_runs: tuple[str, Path]):
     kind, runs = native_runs
@@ -95,6 +98,7 @@ def test_manifests_say_which_mode_ran(portable_runs: Path):
     assert machine["torch_cpu_capability"] == "DEFAULT"
 
 
+@pytest.mark.slow
 def test_native_manifest_says_native(native_runs: tuple[str, Path]):
     _, runs = native_runs
     machine = json.loads((runs / golden_names()[0] / "manifest.json").read_text())["machine"]

@@ -21,6 +21,8 @@ from dsmarl.training.stop_signals import RunInterrupted
 from dsmarl.training.trainer import Trainer
 
 pytest.importorskip("mpe2")
+# Every test here trains on MPE (a few seconds each): the full suite runs them.
+pytestmark = pytest.mark.slow
 
 HERE = Path(__file__).resolve().parent
 TINY_MPE = HERE / "tiny-mpe-ds.yaml"
@@ -76,7 +78,6 @@ def test_a_signal_mid_episode_then_resume_gives_the_uninterrupted_numbers(
     assert numbers(run) == numbers(mpe_reference)
 
 
-@pytest.mark.slow  # a real `dsmarl train` process, killed
 def test_sigkill_then_resume_gives_the_uninterrupted_numbers(
     mpe_reference: Path, numbers, tmp_path: Path
 ):
@@ -139,7 +140,6 @@ evaluation: {episodes: 4, every_windows: 0}
 """
 
 
-@pytest.mark.slow  # starts a process: the trust check of a factory that has not run in it
 def test_a_factory_file_is_copied_into_the_run_which_works_moved_and_only_when_trusted(
     tmp_path: Path, monkeypatch
 ):
