@@ -11,12 +11,12 @@ budgets:
     evaluation_episodes: 100
     periodic_episodes: 10
     warmup: 1000
-    description: 1% of the learning budget (200 episodes per run, window N = 1); it exercises everything and learns nothing.
+    description: 1% of the learning budget (200 episodes per run, window N = 1); 1.1 min for all 12 runs with --jobs 2 on 2 cores; it exercises everything and learns nothing.
   learning:
     episodes_scale: 1.0
     keep_final_checkpoint: false
     seeds: [0, 1, 2, 3, 4]
-    description: The specs' 20,000 episodes per run (terminate 10,000 then intervene 10,000 for DS-MADDPG).
+    description: The specs' 20,000 episodes per run (terminate 10,000 then intervene 10,000 for DS-MADDPG); 1.5 h for all 20 runs with --jobs 2 on 2 cores (per run, MADDPG 10-13 min, SAILR-MADDPG 8-12, DS-MADDPG 4-5, DS-MADDPG termination penalty 25 7-8).
 rows:
   - label: MADDPG
     spec: ../specs/mpe-spread/maddpg.yaml
