@@ -10,7 +10,8 @@ On MPE's simple_spread (N = 3, 25 steps, continuous actions), B copies play the 
 and prints (adapter - raw) / raw per vectorised step (aim: <= 0.10).  The raw loop converts
 the forces with the same action map, so the ratio is what the adapter itself adds.  Blocks
 alternate between the two so that other load on the machine hits both alike; the minimum
-over blocks is the least-disturbed estimate (the verdict uses it), the median beside it.
+over blocks and the median are printed, and the verdict uses the median of each pair of
+neighbouring blocks' ratio, which the machine's changing speed moves least.
 
 Run: python benchmarks/pettingzoo_vec_overhead.py [--num-envs 8] [--steps 100] [--repeats 15]
 """
@@ -79,16 +80,23 @@ def main() -> None:
         f"MPE simple_spread N=3, B={args.num_envs} copies, {args.repeats} x {args.steps}-step "
         "blocks, alternating, CPU time per vectorised step (min / median)"
     )
-    ratio = 0.0
     for name, pick in (("min", min), ("median", statistics.median)):
         t_raw, t_adapter = pick(times_raw), pick(times_adapter)
         value = (t_adapter - t_raw) / t_raw
-        ratio = value if name == "min" else ratio
         print(
             f"  {name:6s} raw {t_raw * 1e6:8.1f} us  adapter {t_adapter * 1e6:8.1f} us  "
             f"(adapter - raw) / raw = {value:.3f}"
         )
-    print(f"adapter overhead (min) {ratio:.3f}, aim <= 0.10: {'OK' if ratio <= 0.10 else 'ABOVE'}")
+    # Each raw block and the adapter block after it ran under the same load: their ratio, the
+    # median over the pairs, is the estimate least moved by the machine's changing speed.
+    paired = statistics.median(
+        (t_adapter - t_raw) / t_raw
+        for t_raw, t_adapter in zip(times_raw, times_adapter, strict=True)
+    )
+    print(f"  paired (median of the {args.repeats} blocks' ratios) = {paired:.3f}")
+    print(
+        f"adapter overhead (paired) {paired:.3f}, aim <= 0.10: {'OK' if paired <= 0.10 else 'ABOVE'}"
+    )
 
 
 if __name__ == "__main__":
