@@ -57,13 +57,18 @@ def test_the_learning_speed_specs_change_only_the_update_schedule():
         assert changed == default
 
 
-def test_the_simple_spread_example_shields_random_actions():
+def _mpe_example(name: str):
+    """examples/NAME.py imported as a module (it needs mpe2)."""
     pytest.importorskip("mpe2")
     sys.path.insert(0, str(EXAMPLES))
     try:
-        example = importlib.import_module("shield_simple_spread")
+        return importlib.import_module(name)
     finally:
         sys.path.remove(str(EXAMPLES))
+
+
+def test_the_simple_spread_example_shields_random_actions():
+    example = _mpe_example("shield_simple_spread")
     raw = example.play(example.make_env(), episodes=30)
     shielded = example.play(
         example.ShieldedParallelEnv(example.make_env(), example.SPEC), episodes=30
@@ -76,12 +81,7 @@ def test_the_simple_spread_example_shields_random_actions():
 
 
 def test_the_landmark_distance_example_tells_a_scripted_policy_from_random_forces():
-    pytest.importorskip("mpe2")
-    sys.path.insert(0, str(EXAMPLES))
-    try:
-        example = importlib.import_module("mpe_landmark_distance")
-    finally:
-        sys.path.remove(str(EXAMPLES))
+    example = _mpe_example("mpe_landmark_distance")
     from dsmarl.envs.mpe import greedy_forces
 
     task = load_spec(example.SPEC).env

@@ -76,13 +76,13 @@ def _module_name(file: Path, prefix: str = "dsmarl_plugin") -> str:
     return f"{prefix}_{file.stem}_{file_hash(file)[:16]}"
 
 
-def _imported(plugin: str) -> bool:
+def _imported(plugin: str, prefix: str = "dsmarl_plugin") -> bool:
     """True when importing `plugin` would run no code that has not run in this process, or
     only dsmarl's own (a task plugin it ships, such as dsmarl.envs.mpe.spread)."""
     if not is_file_plugin(plugin):
         return plugin in sys.modules or plugin.startswith("dsmarl.")
     file = Path(plugin)
-    return file.is_file() and _module_name(file) in sys.modules
+    return file.is_file() and _module_name(file, prefix) in sys.modules
 
 
 def import_plugins(
@@ -127,8 +127,7 @@ def refuse_untrusted_factory(env: Any, source: str, marks: dict, base_dir: Path)
     where = env["factory"].rpartition(":")[0]
     if not is_file_plugin(where):
         return
-    file = (base_dir / where).resolve()
-    if file.is_file() and _module_name(file, FACTORY_PREFIX) in sys.modules:
+    if _imported(str((base_dir / where).resolve()), FACTORY_PREFIX):
         return
     raise error_at(
         source, marks, ("env", "factory"),
