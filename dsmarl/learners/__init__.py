@@ -15,7 +15,8 @@ from typing import TYPE_CHECKING, Any
 # parts can be imported without torch (`dsmarl spec validate` never imports it).
 _HOMES = {
     "ReplayBuffer": "buffer",
-    "sailr_fields": "buffer",
+    "cost_fields": "buffer",
+    "credit_fields": "buffer",
     "CostCritic": "cost_critic",
     "DeviceError": "errors",
     "NonFiniteError": "errors",
@@ -32,7 +33,7 @@ _HOMES = {
 }
 
 if TYPE_CHECKING:
-    from dsmarl.learners.buffer import ReplayBuffer, sailr_fields
+    from dsmarl.learners.buffer import ReplayBuffer, cost_fields, credit_fields
     from dsmarl.learners.cost_critic import CostCritic
     from dsmarl.learners.errors import DeviceError, NonFiniteError
     from dsmarl.learners.matd3 import MADDPG, MATD3, Batch, learner_class, resolve_device
@@ -57,9 +58,10 @@ __all__ = [
     "StackedMLP",
     "add_gaussian_noise",
     "clip_group_grad_norms_",
+    "cost_fields",
+    "credit_fields",
     "exploration_sigma",
     "group_grad_norms",
     "learner_class",
     "resolve_device",
-    "sailr_fields",
 ]

@@ -6,6 +6,9 @@ Each row is one environment transition of all n agents:
 
 `terminal` is true only for a real end of the episode (crash, success, leaving the arena, shield
 termination); the caller stores false on a time-limit truncation so the target bootstraps.
+`actions` is the joint action applied; a method whose shield overrides agents adds the per-agent
+credit fields (own_actions, absorbed and, where rows enter only some agents' losses, learns: see
+dsmarl.learners.matd3).
 """
 
 from __future__ import annotations
@@ -15,13 +18,26 @@ from collections.abc import Mapping
 import numpy as np
 
 
-def sailr_fields(n_agents: int, action_dim: int = 2) -> dict[str, tuple[tuple[int, ...], np.dtype]]:
-    """The extra per-agent fields SAILR's cost critic learns from (see MATD3.update)."""
+def credit_fields(
+    n_agents: int, action_dim: int, *, masked: bool = False
+) -> dict[str, tuple[tuple[int, ...], np.dtype]]:
+    """The per-agent fields of rows in which a shield overrode agents (design §5): each agent's
+    own action slot and absorption, and with `masked` the loss mask `learns`."""
+    fields = {
+        "own_actions": ((n_agents, action_dim), np.dtype(np.float32)),
+        "absorbed": ((n_agents,), np.dtype(np.bool_)),
+    }
+    if masked:
+        fields["learns"] = ((n_agents,), np.dtype(np.bool_))
+    return fields
+
+
+def cost_fields(n_agents: int, action_dim: int) -> dict[str, tuple[tuple[int, ...], np.dtype]]:
+    """What SAILR's cost critic learns from besides (o, a, o', terminal): each agent's cost and
+    the backup's actions at o'."""
     return {
         "cost": ((n_agents,), np.dtype(np.float32)),
         "next_backup_actions": ((n_agents, action_dim), np.dtype(np.float32)),
-        "applied_actions": ((n_agents, action_dim), np.dtype(np.float32)),
-        "intervened": ((n_agents,), np.dtype(np.bool_)),
     }
 
 

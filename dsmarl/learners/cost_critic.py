@@ -2,15 +2,19 @@
 
     Q_c(o_i, a_i) <- c_i + cost_gamma * (1 - terminal) * Q_c'(o'_i, backup(o'_i))
 
-The backup actions at o' come with the batch (the shield computes them); this module knows
-nothing of the shield. SAILR intervenes where Q_c(o_i, a_i) - Q_c(o_i, backup(o_i)) > eta.
+It learns from the actions that were applied and the real end of the episode (SAILR's absorbing
+rows are the policy learner's view, not the cost critic's). The backup actions at o' come with
+the batch (the shield computes them); this module knows nothing of the shield. SAILR (its method
+in dsmarl.training.methods owns this critic) intervenes where
+Q_c(o_i, a_i) - Q_c(o_i, backup(o_i)) > eta.
 """
 
 from __future__ import annotations
 
 import copy
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
+import numpy as np
 import torch
 
 from dsmarl.learners.errors import NonFiniteError
@@ -31,12 +35,14 @@ class CostCritic:
         gamma: float,
         tau: float,
         grad_clip: float | None,
-        generator: torch.Generator,
-        device: torch.device,
+        seed: int,
+        device: torch.device | str = "cpu",
     ) -> None:
         self.n_agents, self.gamma, self.tau, self.grad_clip = n_agents, gamma, tau, grad_clip
+        self.device = torch.device(device)
+        generator = torch.Generator().manual_seed(seed)
         self.net = StackedMLP(n_agents, obs_dim + action_dim, hidden_sizes, 1, generator=generator)
-        self.net.to(device)
+        self.net.to(self.device)
         self.target = copy.deepcopy(self.net).requires_grad_(False)
         self.optimizer = torch.optim.Adam(self.net.parameters(), lr=lr)
 
@@ -47,6 +53,26 @@ class CostCritic:
         net = self.target if target else self.net
         x = torch.cat([obs, actions], dim=-1).transpose(0, 1)  # (n, B, D + A)
         return net(x).squeeze(-1).transpose(0, 1)
+
+    @torch.no_grad()
+    def evaluate(self, observations: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        """Each agent's Q_c(o_i, a_i) (B, n) for observations (B, n, D) and actions (B, n, A)."""
+        obs = torch.as_tensor(observations, dtype=torch.float32, device=self.device)
+        act = torch.as_tensor(actions, dtype=torch.float32, device=self.device)
+        return self.values(obs, act).cpu().numpy()
+
+    def learn(self, batch: Mapping[str, np.ndarray]) -> float:
+        """One update on a replay batch (obs, actions applied, cost, next_obs,
+        next_backup_actions, terminal); returns the loss averaged over agents."""
+        t = {
+            k: torch.as_tensor(batch[k], dtype=torch.float32, device=self.device)
+            for k in ("obs", "actions", "cost", "next_obs", "next_backup_actions", "terminal")
+        }
+        loss = self.update(
+            t["obs"], t["actions"], t["cost"], t["next_obs"], t["next_backup_actions"],
+            (1.0 - t["terminal"]).unsqueeze(1),
+        )  # fmt: skip
+        return float(loss) / self.n_agents
 
     def td_targets(
         self,

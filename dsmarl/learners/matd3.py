@@ -5,24 +5,31 @@ critics Q_ik(o, a) over all observations o = (o_1..o_n) and actions a = (a_1..a_
 (K = 2 with twin critics, else 1). One gradient step (`update`) on a batch from the replay buffer:
 
     a'_j  = clip(mu'_j(o'_j) + clip(eps, -c, c), low, high),   eps ~ N(0, target_noise^2)
-    y_i   = r_i + gamma * (1 - d) * min_k Q'_ik(o', a')        d: terminal (not truncation)
-    L_Q   = sum_i sum_k mean_batch (Q_ik(o, a) - y_i)^2
+    y_i   = r_i + gamma * (1 - d) * (1 - z_i) * min_k Q'_ik(o', a')
+                                      d: terminal (not truncation); z_i: agent i's row absorbing
+    L_Q   = sum_i sum_k mean_i (Q_ik(o, a_1..own_i..a_n) - y_i)^2
     every policy_delay critic steps:
-    L_mu  = sum_i mean_batch -Q_i1(o, a_1..mu_i(o_i)..a_n)    other agents' actions from the batch
+    L_mu  = sum_i mean_i -Q_i1(o, a_1..mu_i(o_i)..a_n)        other agents' actions from the batch
     theta' <- (1 - tau) theta' + tau theta                     actors' and critics' targets
 
 MADDPG: K = 1, target_noise = 0, policy_delay = 1. Each agent's networks are one group of a
 stacked `StackedMLP` (groups: actors [agent], critics [twin * n + agent]); one Adam updates all
 actors, one all critics. Adam is elementwise, so one optimizer over stacked weights takes exactly
 the per-agent steps. Gradient norms are clipped per group, i.e. per network (each twin critic is
-its own network), as clip_grad_norm_ on each agent's network would.
+its own network), as clip_grad_norm_ on each agent's network would. mean_i is the mean over the
+batch's rows that enter agent i's losses (all of them, unless the batch says otherwise).
 
 Batch format (numpy arrays or tensors; B transitions, n agents, D obs dim, A action dim):
-    obs (B, n, D), actions (B, n, A), rewards (B, n), next_obs (B, n, D), terminal (B,) bool,
-    optional intervened (B, n) bool: SAILR's absorbing transition for agent i's learner (no
-    bootstrap for that agent; the episode itself goes on);
-    with SAILR: cost (B, n), next_backup_actions (B, n, A), optional applied_actions (B, n, A)
-    (the actions actually applied, which the cost critic learns from; default: actions).
+    obs (B, n, D), actions (B, n, A) the joint action applied, rewards (B, n), next_obs (B, n, D),
+    terminal (B,) bool; and, where a shield overrode agents (design §5, "credit"):
+    own_actions (B, n, A)  the action in agent i's own slot of its critic's joint input: its
+                           proposal where absorbed, else the applied action
+    absorbed (B, n) bool   agent i's row ends in an absorbing state (no bootstrap for agent i;
+                           the episode itself goes on)
+    learns (B, n) bool     the rows that enter agent i's losses (default: all), each agent's
+                           losses being means over its own rows
+
+so that critic i sees (o, a_1..own_i..a_n): the others' actions are always the ones applied.
 """
 
 from __future__ import annotations
@@ -33,12 +40,10 @@ from collections.abc import Mapping
 import numpy as np
 import torch
 
-from dsmarl.learners.cost_critic import CostCritic
 from dsmarl.learners.errors import DeviceError, NonFiniteError
 from dsmarl.learners.networks import StackedMLP, clip_group_grad_norms_
 from dsmarl.learners.noise import add_gaussian_noise
 from dsmarl.spec.learner import LearnerSpec
-from dsmarl.spec.shield import SailrSpec
 
 Batch = Mapping[str, "np.ndarray | torch.Tensor"]
 
@@ -74,9 +79,8 @@ class MATD3:
         action_low: float | np.ndarray = -1.0,
         action_high: float | np.ndarray = 1.0,
         seed: int = 0,
-        sailr: SailrSpec | None = None,
     ) -> None:
-        self.spec, self.sailr = spec, sailr
+        self.spec = spec
         self.n_agents, self.obs_dim, self.action_dim = n_agents, obs_dim, action_dim
         self.device = resolve_device(spec.device)
         self.n_twins = 2 if spec.twin_critics else 1
@@ -101,10 +105,6 @@ class MATD3:
         self.critic_optimizer = torch.optim.Adam(
             self.critic.parameters(), lr=spec.critic_lr, fused=True
         )
-        self.cost_critic = None if sailr is None else CostCritic(
-            n_agents, obs_dim, action_dim, hidden, lr=sailr.cost_lr, gamma=sailr.cost_gamma,
-            tau=spec.tau, grad_clip=spec.grad_clip, generator=init, device=self.device,
-        )  # fmt: skip
         self.smoothing_rng = torch.Generator(device=self.device).manual_seed(smoothing_seed)
         # _own_slot[i, 0, j, 0] = 1 where critic i's joint action takes agent i's own policy action
         eye = torch.eye(n_agents, device=self.device)
@@ -142,18 +142,9 @@ class MATD3:
             actions.cpu().numpy(), sigma, self.np_rng, self.action_low, self.action_high
         )
 
-    @torch.no_grad()
-    def cost_values(self, observations: np.ndarray, actions: np.ndarray) -> np.ndarray:
-        """SAILR: each agent's Q_c(o_i, a_i) (B, n); observations (B, n, D), actions (B, n, A)."""
-        if self.cost_critic is None:
-            raise RuntimeError("cost_values needs a learner built with sailr=SailrSpec(...)")
-        obs = torch.as_tensor(observations, dtype=torch.float32, device=self.device)
-        act = torch.as_tensor(actions, dtype=torch.float32, device=self.device)
-        return self.cost_critic.values(obs, act).cpu().numpy()
-
     # ----------------------------------------------------------------------------- targets
     def _tensors(self, batch: Batch) -> dict[str, torch.Tensor]:
-        # float32 throughout; boolean fields (terminal, intervened) become 0/1 masks
+        # float32 throughout; boolean fields (terminal, absorbed, learns) become 0/1 masks
         return {
             k: torch.as_tensor(v, dtype=torch.float32, device=self.device) for k, v in batch.items()
         }
@@ -171,10 +162,10 @@ class MATD3:
         return next_actions
 
     def _not_done(self, b: Mapping[str, torch.Tensor]) -> torch.Tensor:
-        """(n, B) bootstrap mask: 1 - terminal, and 0 for an agent whose learner SAILR absorbed."""
+        """(n, B) bootstrap mask: 1 - terminal, and 0 for an agent whose row is absorbing."""
         not_done = (1.0 - b["terminal"]).unsqueeze(0).expand(self.n_agents, -1)
-        if "intervened" in b:
-            not_done = not_done * (1.0 - b["intervened"].transpose(0, 1))
+        if "absorbed" in b:
+            not_done = not_done * (1.0 - b["absorbed"].transpose(0, 1))
         return not_done
 
     @torch.no_grad()
@@ -193,39 +184,23 @@ class MATD3:
 
     # ----------------------------------------------------------------------------- update
     def update(self, batch: Batch) -> dict[str, float]:
-        """One gradient step of the critics (and cost critic); actors and targets as the delay says.
+        """One gradient step of the critics; actors and targets as the policy delay says.
 
         Returns the losses, averaged over agents (critic: also over twins), as floats.
         Raises NonFiniteError (before stepping) if a loss is NaN or infinite.
         """
         b = self._tensors(batch)
-        size, n = b["obs"].shape[0], self.n_agents
-        joint_obs = b["obs"].reshape(size, -1)
+        n = self.n_agents
         losses: dict[str, float] = {}
 
-        # critics: L_Q = sum_ik mean (Q_ik(o, a) - y_i)^2
-        y = self.critic_targets(b)
-        x = torch.cat([joint_obs, b["actions"].reshape(size, -1)], dim=1)  # joint (o, a)
-        q = self.critic(x)
-        critic_loss = (q.view(self.n_twins, n, size) - y).pow(2).mean(dim=2).sum()
+        x = self._joint_input(b)
+        critic_loss = self._critic_losses(b, x).sum()
         losses["critic_loss"] = self._check("critic_loss", critic_loss) / (n * self.n_twins)
         self.critic_optimizer.zero_grad(set_to_none=True)
         critic_loss.backward()
         self._clip("critic", self.critic)
         self.critic_optimizer.step()
         self.critic_steps += 1
-
-        if self.cost_critic is not None and "cost" in b:
-            cost_loss = self.cost_critic.update(
-                b["obs"],
-                b.get("applied_actions", b["actions"]),
-                b["cost"],
-                b["next_obs"],
-                b["next_backup_actions"],
-                # the real end of the episode only: SAILR's absorption is the policy learner's view
-                (1.0 - b["terminal"]).unsqueeze(1),
-            )
-            losses["cost_loss"] = float(cost_loss) / n
 
         if self.critic_steps % self.policy_delay == 0:
             losses["actor_loss"] = self._actor_step(b, x) / n
@@ -234,26 +209,87 @@ class MATD3:
         self._check_parameters()
         return losses
 
-    def _actor_step(self, b: Mapping[str, torch.Tensor], x: torch.Tensor) -> float:
-        """L_mu = sum_i mean -Q_i1(o, a_1..mu_i(o_i)..a_n); gradients to the actors only."""
+    def critic_losses(self, batch: Batch) -> torch.Tensor:
+        """(K, n): each critic's loss on a batch, mean_i (Q_ik(o, a_1..own_i..a_n) - y_i)^2.
+
+        What `update` minimises, without its step; advances the smoothing RNG (critic_targets)."""
+        b = self._tensors(batch)
+        return self._critic_losses(b, self._joint_input(b))
+
+    def actor_losses(self, batch: Batch) -> torch.Tensor:
+        """(n,): each actor's loss on a batch, mean_i -Q_i1(o, a_1..mu_i(o_i)..a_n) (+ penalty).
+
+        What `update`'s actor step minimises, without the step."""
+        b = self._tensors(batch)
+        return self._actor_losses(b, self._joint_input(b))
+
+    @staticmethod
+    def _joint_input(b: Mapping[str, torch.Tensor]) -> torch.Tensor:
+        """(B, n (D + A)): the joint observation and the joint action applied."""
+        size = b["obs"].shape[0]
+        return torch.cat([b["obs"].reshape(size, -1), b["actions"].reshape(size, -1)], dim=1)
+
+    def _critic_losses(self, b: Mapping[str, torch.Tensor], x: torch.Tensor) -> torch.Tensor:
+        y = self.critic_targets(b)
+        q = self._critic_values(x, b).view(self.n_twins, self.n_agents, x.shape[0])
+        return self._agent_mean((q - y).pow(2), b)
+
+    def _own_slot_weights(self, groups: int) -> torch.Tensor:
+        """(groups, A, h_1): the first-layer rows of critic g's input slot for its own agent's
+        action (agent g mod n), for the first `groups` critics."""
         n, a = self.n_agents, self.action_dim
+        w_act = self.critic.weights[0][:groups, n * self.obs_dim :].view(groups, n, a, -1)
+        critics = torch.arange(groups, device=self.device)
+        return w_act[critics, critics % n]
+
+    def _critic_values(self, x: torch.Tensor, b: Mapping[str, torch.Tensor]) -> torch.Tensor:
+        """Q (K*n, B, 1) of every critic on its agent's joint input (o, a_1..own_i..a_n)."""
+        if "own_actions" not in b:
+            # The joint input is the same for every critic: one shared-input forward for all n*K.
+            return self.critic(x)
+        # The first layer is affine, so critic i's input with agent i's own action in its slot is
+        # the shared x plus (own_i - a_i) times that slot's rows (as in _actor_step).
+        groups = self.n_twins * self.n_agents
+        change = (b["own_actions"] - b["actions"]).transpose(0, 1).repeat(self.n_twins, 1, 1)
+        w_own = self._own_slot_weights(groups)
+        pre = torch.baddbmm(
+            self.critic.first_layer(x), w_own.transpose(1, 2), change.transpose(1, 2)
+        )
+        return self.critic.rest(pre)
+
+    @staticmethod
+    def _agent_mean(values: torch.Tensor, b: Mapping[str, torch.Tensor]) -> torch.Tensor:
+        """(..., n, B) -> (..., n): each agent's mean over the rows that enter its losses."""
+        if "learns" not in b:
+            return values.mean(dim=-1)
+        learns = b["learns"].transpose(0, 1)  # (n, B)
+        return (values * learns).sum(dim=-1) / learns.sum(dim=-1).clamp(min=1.0)
+
+    def _actor_losses(self, b: Mapping[str, torch.Tensor], x: torch.Tensor) -> torch.Tensor:
+        """L_mu_i = mean_i -Q_i1(o, a_1..mu_i(o_i)..a_n) (n,): the other agents' actions are
+        the applied ones, in every row."""
+        n = self.n_agents
         raw = self.actor(b["obs"].transpose(0, 1))  # (n, B, A), before the tanh
         mu = torch.addcmul(self._center, self._half, torch.tanh(raw))
         # Critic i's first layer is affine in its input, so on (o, a_1..mu_i..a_n) it is its value
         # on the batch's joint input x = (o, a) plus (mu_i - a_i) times the rows of agent i's own
         # action slot. The first part is constant for the actors' gradient (one shared matmul).
         first = self.critic.first_layer(x, groups=slice(0, n))  # (n, h_1, B), first twins
-        w_act = self.critic.weights[0][:n, n * self.obs_dim :].view(n, n, a, -1)
-        agents = torch.arange(n, device=self.device)
-        w_own = w_act[agents, agents]  # (n, A, h_1): critic i's rows for agent i's action
+        w_own = self._own_slot_weights(n)  # (n, A, h_1): critic i's rows for agent i's action
         own = b["actions"].transpose(0, 1)  # (n, B, A)
         pre = torch.baddbmm(first, w_own.transpose(1, 2), (mu - own).transpose(1, 2))
         q = self.critic.rest(pre, groups=slice(0, n)).squeeze(-1)  # (n, B)
-        actor_loss = -q.mean(dim=1).sum()
+        losses = -self._agent_mean(q, b)
         if self.spec.actor_preactivation_penalty > 0:
             # openai/maddpg's regulariser: keeps the actors' tanh out of saturation.
-            penalty = raw.pow(2).mean(dim=(1, 2)).sum()
-            actor_loss = actor_loss + self.spec.actor_preactivation_penalty * penalty
+            losses = losses + self.spec.actor_preactivation_penalty * self._agent_mean(
+                raw.pow(2).mean(dim=2), b
+            )
+        return losses
+
+    def _actor_step(self, b: Mapping[str, torch.Tensor], x: torch.Tensor) -> float:
+        """L_mu = sum_i L_mu_i; gradients to the actors only."""
+        actor_loss = self._actor_losses(b, x).sum()
         loss = self._check("actor_loss", actor_loss)
         params = list(self.actor.param_list)
         # autograd.grad w.r.t. the actors only: the critics' weight gradients are never computed.
@@ -287,7 +323,7 @@ class MATD3:
         return value
 
     def _check_parameters(self) -> None:
-        nets = [self.actor, self.critic] + ([self.cost_critic.net] if self.cost_critic else [])
+        nets = [self.actor, self.critic]
         # one fused norm kernel over all parameters: cheap enough to run after every step
         norms = torch._foreach_norm([p.detach() for net in nets for p in net.param_list])
         if not bool(torch.isfinite(torch.stack(norms)).all()):
@@ -311,16 +347,12 @@ class MATD3:
             "np_rng": copy.deepcopy(self.np_rng.bit_generator.state),
             "smoothing_rng": self.smoothing_rng.get_state(),
         }
-        if self.cost_critic is not None:
-            state["cost_critic"] = self.cost_critic.state_dict()
         return copy.deepcopy(state)  # a snapshot, not views of the live tensors
 
     def load_state_dict(self, state: Mapping[str, object]) -> None:
         shape = (self.n_agents, self.obs_dim, self.action_dim, self.n_twins)
         if tuple(state["shape"]) != shape:
             raise ValueError(f"checkpoint shape {tuple(state['shape'])} != learner shape {shape}")
-        if ("cost_critic" in state) != (self.cost_critic is not None):
-            raise ValueError("checkpoint and learner disagree on having a SAILR cost critic")
         self.actor.load_state_dict(state["actor"])
         self.critic.load_state_dict(state["critic"])
         self.actor_target.load_state_dict(state["actor_target"])
@@ -331,8 +363,6 @@ class MATD3:
         self.actor_steps = int(state["actor_steps"])
         self.np_rng.bit_generator.state = copy.deepcopy(state["np_rng"])
         self.smoothing_rng.set_state(state["smoothing_rng"])
-        if self.cost_critic is not None:
-            self.cost_critic.load_state_dict(state["cost_critic"])
 
 
 MADDPG_SETTINGS = {"twin_critics": False, "policy_delay": 1, "target_noise": 0.0}

@@ -82,7 +82,9 @@ class ReferenceMATD3:
         t = {k: torch.as_tensor(v, dtype=torch.float32) for k, v in batch.items()}
         obs, act, rew, next_obs = t["obs"], t["actions"], t["rewards"], t["next_obs"]
         size, spec = obs.shape[0], self.spec
-        not_done = 1.0 - t["terminal"]
+        own = t.get("own_actions", act)
+        absorbed = t.get("absorbed", torch.zeros(size, self.n))
+        learns = t.get("learns", torch.ones(size, self.n))
         with torch.no_grad():
             next_act = torch.stack(
                 [self.policy(ag.actor_target, next_obs[:, j]) for j, ag in enumerate(self.agents)],
@@ -93,12 +95,20 @@ class ReferenceMATD3:
                 eps = eps.clamp(-spec.target_noise_clip, spec.target_noise_clip)
                 next_act = torch.max(torch.min(next_act + eps, self.high), self.low)
             next_x = torch.cat([next_obs.reshape(size, -1), next_act.reshape(size, -1)], 1)
-        x = torch.cat([obs.reshape(size, -1), act.reshape(size, -1)], 1)
         for i, agent in enumerate(self.agents):
+            # Agent i's joint action: the applied one, with its own slot from own_actions.
+            joint = act.clone()
+            joint[:, i] = own[:, i]
+            x = torch.cat([obs.reshape(size, -1), joint.reshape(size, -1)], 1)
+            m = learns[:, i]
             with torch.no_grad():
                 q_next = torch.stack([c(next_x).squeeze(1) for c in agent.critics_target]).min(0)[0]
+                not_done = (1.0 - t["terminal"]) * (1.0 - absorbed[:, i])
                 y = rew[:, i] + spec.gamma * not_done * q_next
-            loss = sum(((c(x).squeeze(1) - y) ** 2).mean() for c in agent.critics)
+            loss = sum(
+                (m * (c(x).squeeze(1) - y) ** 2).sum() / m.sum().clamp(min=1.0)
+                for c in agent.critics
+            )
             self.critic_opts[i].zero_grad()
             loss.backward()
             if spec.grad_clip is not None:
@@ -113,9 +123,11 @@ class ReferenceMATD3:
             raw = agent.actor(obs[:, i])
             joint[:, i] = (self.high + self.low) / 2 + (self.high - self.low) / 2 * torch.tanh(raw)
             xi = torch.cat([obs.reshape(size, -1), joint.reshape(size, -1)], 1)
-            loss = -agent.critics[0](xi).mean()
+            m = learns[:, i]
+            loss = -(m * agent.critics[0](xi).squeeze(1)).sum() / m.sum().clamp(min=1.0)
             if spec.actor_preactivation_penalty > 0:
-                loss = loss + spec.actor_preactivation_penalty * raw.pow(2).mean()
+                penalty = (m * raw.pow(2).mean(dim=1)).sum() / m.sum().clamp(min=1.0)
+                loss = loss + spec.actor_preactivation_penalty * penalty
             self.actor_opts[i].zero_grad()
             loss.backward()
             if spec.grad_clip is not None:

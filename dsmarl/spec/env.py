@@ -129,6 +129,11 @@ class EnvSpec(SpecModel):
         """The real unsafety events this task reports."""
         return KNOWN_EVENTS
 
+    @property
+    def crash_penalty(self) -> float:
+        """What a crash costs the learner: an absorbed proposal's default penalty."""
+        return self.reward.crash
+
     def task_options(self) -> dict:
         """The keyword arguments of `VecFlockingEnv` (everything but num_envs)."""
         return self.model_dump(exclude={"num_envs"})

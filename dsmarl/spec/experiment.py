@@ -204,7 +204,43 @@ class ExperimentSpec(SpecModel):
         issue = shield_issue(self.env, self.shield)
         if issue is not None:
             raise located(*issue)
+        self._check_proposal_penalty()
         return self
+
+    def _check_proposal_penalty(self) -> None:
+        """proposal_penalty only where a proposal is absorbed, and a penalty wherever one is."""
+        shield, field = self.shield, ("shield", "proposal_penalty")
+        absorbs = (
+            shield.kind == "dynamic"
+            and shield.intervene_stores != "applied"
+            and any(phase.mode == "intervene" for phase in self.schedule)
+        )
+        if shield.proposal_penalty is not None and not absorbs:
+            raise located(
+                field,
+                "proposal_penalty is the penalty of an overridden proposal stored as absorbing, "
+                "which this spec never stores (that needs shield.kind 'dynamic', "
+                "intervene_stores 'proposed' or 'both', and an intervene phase); remove it"
+                + (
+                    " (SAILR's is shield.sailr.intervention_penalty)"
+                    if shield.kind == "sailr"
+                    else ""
+                ),
+            )
+        if absorbs and shield.proposal_penalty is None and self.env.crash_penalty is None:
+            raise located(
+                field,
+                f"intervene_stores {shield.intervene_stores!r} stores an overridden proposal as "
+                "absorbing with a penalty, and this task has no crash penalty to default to; "
+                "set proposal_penalty (a number >= 0, of the order of an episode's return)",
+            )
+
+    @property
+    def absorbed_proposal_penalty(self) -> float:
+        """The reward -penalty of an overridden proposal's absorbing row (credit, design §5)."""
+        if self.shield.proposal_penalty is not None:
+            return self.shield.proposal_penalty
+        return self.env.crash_penalty
 
     @property
     def timeline(self):

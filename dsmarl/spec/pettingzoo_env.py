@@ -241,6 +241,11 @@ class PettingZooEnvSpec(SpecModel):
         """The real unsafety events this task reports."""
         return self.outcomes.event_names
 
+    @property
+    def crash_penalty(self) -> None:
+        """A PettingZoo task names no crash penalty: shield.proposal_penalty gives one."""
+        return None
+
     def layout(self) -> SliceLayout:
         assert self._layout is not None  # set by validation
         return self._layout
@@ -363,12 +368,6 @@ def shield_issue(env: Any, shield: Any) -> tuple[tuple, str] | None:
             )
     if shield.kind == "none":
         return None
-    if shield.kind == "dynamic" and shield.intervene_stores != "applied":
-        return ("shield", "intervene_stores"), (
-            f"intervene_stores {shield.intervene_stores!r} stores an overridden proposal as a "
-            "crash with the flocking task's crash penalty, which a PettingZoo task does not "
-            "have; use 'applied'"
-        )
     rays = "reads the flocking task's rangefinders, which a PettingZoo task does not have"
     for index, category in enumerate(shield.categories):
         if category.metric in FLOCKING_ONLY:

@@ -153,10 +153,20 @@ class ShieldSpec(SpecModel):
     intervene_stores: Literal["applied", "proposed", "both"] = Field(
         "applied",
         description=(
-            "What intervene mode stores (design §5): the backup action that was applied; the "
-            "policy's proposal as an absorbing transition with the crash penalty; or both, the "
-            "applied transition and, for every environment with an override, that proposal as a "
-            "second transition (the classic shielding of Alshiekh et al. 2018)."
+            "What an overridden agent's learner stores in intervene mode (design §5): the "
+            "backup action that was applied; its proposal, ending absorbing with "
+            "proposal_penalty; or both, what happened and, as a second row that only the "
+            "overridden agents learn from, that proposal (the classic shielding of Alshiekh et "
+            "al. 2018). The agents not overridden always learn from what happened."
+        ),
+    )
+    proposal_penalty: float | None = Field(
+        None,
+        ge=0,
+        description=(
+            "Penalty of an overridden proposal stored as absorbing (intervene_stores proposed "
+            "or both); null: the task's crash penalty (the flocking task's env.reward.crash). "
+            "A task without one (a PettingZoo task) needs a value."
         ),
     )
     sailr: SailrSpec = Field(

@@ -194,9 +194,11 @@ class Attempt:
                 for episode, values in trainer.controller.history
             ]
         policy = io.BytesIO()
-        torch.save(
-            {"learner": trainer.learner.state_dict(), "thresholds": result["thresholds"]}, policy
-        )
+        saved = {"learner": trainer.learner.state_dict(), "thresholds": result["thresholds"]}
+        method_state = trainer.method.policy_state()
+        if method_state is not None:
+            saved["method"] = method_state  # SAILR's cost critic, which its shield needs
+        torch.save(saved, policy)
         self.run.write_policy(policy.getvalue())
         self.run.write_evaluation(result)
         return result

@@ -3,18 +3,26 @@ they reach the environment, and what its replay buffer stores (design §5).
 
     method = build_method(spec)            # the one place that reads shield.kind
     learner = build_learner(spec, env, method)
-    method.bind(learner)                   # SAILR's filter reads the learner's cost critic
+    method.bind(learner)                   # SAILR builds its cost critic beside the learner
     filtered = method.filter(observations, proposed, mode, thresholds)
     result = env.step(filtered.applied, terminate=filtered.terminate)
     method.observe_done(result.done)       # per-episode state (SAILR's backup latch)
     for fields in method.transitions(observations, proposed, filtered, result, mode):
         buffer.add(**fields)
+    losses = learner.update(batch) | method.learn(batch)   # SAILR: its cost critic's step
 
 Plain MADDPG / MATD3 pass proposals through. DS-MARL filters them with the dynamic shield in
 the phase's mode (terminate: the episode ends before an unsafe action; intervene: the backup
 replaces each unsafe agent's action) and updates its thresholds by Eq. (1). SAILR replaces an
 agent's action by the backup's when its cost advantage over the backup exceeds eta.  A new method,
 or a new choice of what a method stores, is one subclass here.
+
+Credit (design §5): every stored row holds the joint action that was applied. Where an agent's
+proposal was overridden and the method lets its learner see that proposal end (DS storing the
+proposal, SAILR), the row also says, per agent, which action fills its own slot of its critic's
+input (`own_actions`: the proposal) and that its row is absorbing with the penalty
+(`absorbed`); the other agents learn from what happened. A row that must enter only some agents'
+losses (the second row of `both`) carries the mask `learns`.
 """
 
 from __future__ import annotations
@@ -26,13 +34,13 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
-from dsmarl.learners.buffer import sailr_fields
+from dsmarl.learners.buffer import cost_fields, credit_fields
 from dsmarl.shield import DynamicShield, ThresholdController, sailr_intervene
-from dsmarl.spec import ExperimentSpec, SailrSpec, load_spec
+from dsmarl.spec import ExperimentSpec, load_spec
 from dsmarl.spec.shield import KNOWN_EVENTS
 
 if TYPE_CHECKING:  # torch loads only where a learner is built (`spec validate` needs none)
-    from dsmarl.learners import MATD3
+    from dsmarl.learners import MATD3, CostCritic
 
 
 @dataclass(frozen=True)
@@ -55,16 +63,25 @@ class PlainMethod:
         self.spec = spec
 
     # -- what the method adds to the learner and the buffer -----------------------------------
-    def cost_critic(self) -> SailrSpec | None:
-        """The cost critic the learner must train, or None."""
-        return None
-
-    def replay_fields(self, n_agents: int) -> dict[str, tuple[tuple[int, ...], np.dtype]] | None:
+    def replay_fields(
+        self, n_agents: int, action_dim: int
+    ) -> dict[str, tuple[tuple[int, ...], np.dtype]] | None:
         """Replay-buffer fields beyond (o, a, r, o', terminal)."""
         return None
 
     def bind(self, learner: MATD3) -> None:
         """Called once the learner exists."""
+
+    def learn(self, batch: dict[str, np.ndarray]) -> dict[str, float]:
+        """What the method itself learns from a replay batch, beside the learner; its losses."""
+        return {}
+
+    def policy_state(self) -> dict[str, Any] | None:
+        """What the trained policy file keeps of the method (SAILR: its cost critic)."""
+        return None
+
+    def load_policy_state(self, state: dict[str, Any] | None) -> None:
+        pass
 
     def threshold_controller(self) -> ThresholdController | None:
         return None
@@ -123,10 +140,10 @@ class DynamicShieldMethod(PlainMethod):
         self.shield = DynamicShield.from_spec(spec.shield, spec.env)
         self.stores = spec.shield.intervene_stores  # applied | proposed | both
 
-    def replay_fields(self, n_agents: int):
-        if self.stores != "applied":
-            return {"intervened": ((n_agents,), np.dtype(np.bool_))}
-        return None
+    def replay_fields(self, n_agents: int, action_dim: int):
+        if self.stores == "applied":
+            return None
+        return credit_fields(n_agents, action_dim, masked=self.stores == "both")
 
     def threshold_controller(self) -> ThresholdController:
         return ThresholdController.from_spec(self.spec.shield)
@@ -149,36 +166,44 @@ class DynamicShieldMethod(PlainMethod):
             fields["actions"] = proposed
         if self.stores == "applied":
             return fields
+        nobody = np.zeros_like(filtered.overridden)
         if mode == "intervene" and self.stores == "proposed":
-            _absorb_proposals(fields, proposed, filtered.overridden, self.spec.env.reward.crash)
-        else:
-            fields["intervened"] = np.zeros_like(filtered.overridden)
+            return _with_credit(fields, proposed, filtered.overridden, self.penalty)
+        fields.update(own_actions=fields["actions"], absorbed=nobody)
+        if self.stores == "both":
+            fields["learns"] = ~nobody
         return fields
 
     def transitions(self, observations, proposed, filtered, result, mode) -> list[dict]:
         applied = self.transition(observations, proposed, filtered, result, mode)
         if mode != "intervene" or self.stores != "both":
             return [applied]
-        # 'both': besides what happened, each environment with an override stores the
-        # counterfactual in which the overridden agents' proposals end, absorbing, in a crash.
+        # 'both': besides what happened, which every agent learns from, each environment with an
+        # override stores a row in which the overridden agents' proposals end, absorbing, with
+        # the penalty; only they learn from it.
         rows = np.flatnonzero(filtered.overridden.any(axis=1))
         if rows.size == 0:
             return [applied]
         proposal = {name: np.array(value[rows]) for name, value in applied.items()}
-        _absorb_proposals(
-            proposal, proposed[rows], filtered.overridden[rows], self.spec.env.reward.crash
-        )
+        overridden = filtered.overridden[rows]
+        _with_credit(proposal, proposed[rows], overridden, self.penalty)
+        proposal["learns"] = overridden.copy()
         return [applied, proposal]
 
+    @property
+    def penalty(self) -> float:
+        """The reward of an overridden proposal's absorbing row (shield.proposal_penalty)."""
+        return self.spec.absorbed_proposal_penalty
 
-def _absorb_proposals(
-    fields: dict, proposed: np.ndarray, overridden: np.ndarray, penalty: float
-) -> None:
-    """An overridden agent's learner sees its own proposal end in an absorbing state with the
-    crash penalty (the episode itself goes on)."""
-    fields["rewards"][overridden] = -penalty
-    fields["actions"] = proposed
-    fields["intervened"] = overridden
+
+def _with_credit(fields: dict, proposed: np.ndarray, absorbed: np.ndarray, penalty: float) -> dict:
+    """Each absorbed agent's learner sees its own proposal end in an absorbing state with the
+    penalty: its own slot holds the proposal, the others' the actions they applied, and its
+    reward is -penalty (the episode itself goes on). Every other agent's row is what happened."""
+    fields["rewards"][absorbed] = -penalty
+    fields["own_actions"] = np.where(absorbed[:, :, None], proposed, fields["actions"])
+    fields["absorbed"] = absorbed.copy()
+    return fields
 
 
 class SailrMethod(PlainMethod):
@@ -191,26 +216,46 @@ class SailrMethod(PlainMethod):
         super().__init__(spec)
         self.shield = DynamicShield.from_spec(spec.shield, spec.env)  # for its backup policy
         self.sailr = spec.shield.sailr
-        self.learner: MATD3 | None = None
+        self.cost_critic: CostCritic | None = None
         self.latched: np.ndarray | None = None  # (B, n) under the backup until the episode ends
 
-    def cost_critic(self) -> SailrSpec:
-        return self.sailr
-
-    def replay_fields(self, n_agents: int):
-        return sailr_fields(n_agents)
+    def replay_fields(self, n_agents: int, action_dim: int):
+        return credit_fields(n_agents, action_dim) | cost_fields(n_agents, action_dim)
 
     def bind(self, learner: MATD3) -> None:
-        self.learner = learner
+        """SAILR's cost critic: each agent's Q_c(o_i, a_i) of the backup policy, shaped as the
+        learner's networks and on its device (the learner itself stays plain MATD3 / MADDPG)."""
+        from dsmarl.learners import CostCritic
+
+        spec = learner.spec
+        self.cost_critic = CostCritic(
+            learner.n_agents, learner.obs_dim, learner.action_dim, spec.hidden_sizes,
+            lr=self.sailr.cost_lr, gamma=self.sailr.cost_gamma, tau=spec.tau,
+            grad_clip=spec.grad_clip, seed=cost_critic_seed(self.spec.seed), device=learner.device,
+        )  # fmt: skip
+
+    def learn(self, batch: dict[str, np.ndarray]) -> dict[str, float]:
+        """One step of the cost critic on the applied actions and real crashes (design §7)."""
+        if self.cost_critic is None:
+            raise RuntimeError("SAILR learns its cost critic once bound: call bind() first")
+        return {"cost_loss": self.cost_critic.learn(batch)}
+
+    def policy_state(self) -> dict[str, Any]:
+        return {"cost_critic": self.cost_critic.state_dict()}
+
+    def load_policy_state(self, state: dict[str, Any] | None) -> None:
+        if not state or "cost_critic" not in state:
+            raise ValueError("a SAILR policy needs its cost critic, which the file does not hold")
+        self.cost_critic.load_state_dict(state["cost_critic"])
 
     def filter(self, observations, proposed, mode, thresholds) -> Filtered:
         if mode == "none":
             return super().filter(observations, proposed, mode, thresholds)
-        if self.learner is None:
-            raise RuntimeError("SAILR's filter needs the learner's cost critic: call bind() first")
+        if self.cost_critic is None:
+            raise RuntimeError("SAILR's filter needs its cost critic: call bind() first")
         backup = self.shield.backup(observations)
-        q_proposed = self.learner.cost_values(observations, proposed)
-        q_backup = self.learner.cost_values(observations, backup)
+        q_proposed = self.cost_critic.evaluate(observations, proposed)
+        q_backup = self.cost_critic.evaluate(observations, backup)
         intervene = sailr_intervene(q_proposed, q_backup, self.sailr.eta)
         absorbed = intervene
         if self.sailr.backup_until_episode_end:
@@ -235,25 +280,31 @@ class SailrMethod(PlainMethod):
         twin.latched = None
         return twin
 
-    def state_dict(self) -> dict[str, Any] | None:
-        return None if self.latched is None else {"latched": self.latched.copy()}
+    def state_dict(self) -> dict[str, Any]:
+        state: dict[str, Any] = {"cost_critic": self.cost_critic.state_dict()}
+        if self.latched is not None:
+            state["latched"] = self.latched.copy()
+        return state
 
     def load_state_dict(self, state: dict[str, Any] | None) -> None:
-        self.latched = None if not state else np.asarray(state["latched"]).copy()
+        if not state or "cost_critic" not in state:
+            raise ValueError(
+                "the checkpoint holds no SAILR cost critic of its method (a checkpoint written "
+                "while the learner held it): its training cannot continue with this dsmarl"
+            )
+        self.latched = np.asarray(state["latched"]).copy() if "latched" in state else None
+        self.cost_critic.load_state_dict(state["cost_critic"])
 
     def transition(self, observations, proposed, filtered, result, mode) -> dict:
         fields = super().transition(observations, proposed, filtered, result, mode)
-        # The learner sees an intervention as its proposal ending in an absorbing state with the
+        # An intervened agent's learner sees its proposal end in an absorbing state with the
         # intervention penalty (with the latch, only the first step of it: the backup's later
-        # steps are stored as they happened); the cost critic learns from real crashes.
+        # steps are stored as they happened); the others, and the cost critic, what happened.
         absorbed = filtered.overridden if filtered.absorbed is None else filtered.absorbed
-        fields["rewards"][absorbed] = -self.sailr.intervention_penalty
-        fields["actions"] = np.where(absorbed[:, :, None], proposed, filtered.applied)
-        fields["intervened"] = absorbed
+        _with_credit(fields, proposed, absorbed, self.sailr.intervention_penalty)
         crashed = np.logical_or.reduce([getattr(result, f"agent_unsafe_{e}") for e in KNOWN_EVENTS])
         fields["cost"] = crashed.astype(np.float32)
         fields["next_backup_actions"] = self.shield.backup(result.final_observations)
-        fields["applied_actions"] = filtered.applied
         return fields
 
 
@@ -281,16 +332,19 @@ def check_spec(path: str | Path) -> ExperimentSpec:
 
 
 def build_learner(spec: ExperimentSpec, env: Any, method: PlainMethod) -> MATD3:
-    """MADDPG or MATD3 (spec.learner's settings), with the cost critic the method needs, for a
-    vectorised environment `env` (dsmarl.envs.make_vec_env): its agents, observation size and
-    force bounds."""
+    """MADDPG or MATD3 (spec.learner's settings) for a vectorised environment `env`
+    (dsmarl.envs.make_vec_env): its agents, observation size and force bounds."""
     from dsmarl.learners import learner_class
 
     return learner_class(spec.learner)(
         spec.learner, env.n_agents, env.obs_dim, action_dim=2,
         action_low=env.action_low, action_high=env.action_high, seed=spec.seed,
-        sailr=method.cost_critic(),
     )  # fmt: skip
+
+
+def cost_critic_seed(seed: int) -> int:
+    """The seed of SAILR's cost critic's initial weights, a stream of its own from the run seed."""
+    return int(np.random.SeedSequence([seed, 0xC057]).generate_state(1, np.uint64)[0] >> 1)
 
 
 __all__: list[Any] = [

@@ -43,7 +43,18 @@ def _load(run_dir: str | Path):
     learner = build_learner(spec, env, method)
     learner.load_state_dict(saved["learner"])
     method.bind(learner)
+    method.load_policy_state(_method_state(saved))
     return spec, learner, method, dict(saved["thresholds"])
+
+
+def _method_state(saved: dict) -> dict | None:
+    """The method's part of a policy file; a SAILR policy written before the cost critic moved
+    to its method kept it among the learner's networks."""
+    if "method" in saved:
+        return saved["method"]
+    if "cost_critic" in saved["learner"]:
+        return {"cost_critic": saved["learner"]["cost_critic"]}
+    return None
 
 
 def _own_thresholds(spec: ExperimentSpec, method: PlainMethod, thresholds: dict) -> np.ndarray:

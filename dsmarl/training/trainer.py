@@ -55,7 +55,7 @@ class Trainer:
         self.controller = self.method.threshold_controller()
         self.buffer = ReplayBuffer(
             spec.learner.buffer_size, self.env.n_agents, self.env.obs_dim, 2,
-            extra_fields=self.method.replay_fields(self.env.n_agents),
+            extra_fields=self.method.replay_fields(self.env.n_agents, 2),
         )  # fmt: skip
         # Replay sampling has its own stream, apart from the learner's noise and the envs'.
         self.rng = np.random.default_rng(np.random.SeedSequence([spec.seed, 0x5A3B]))
@@ -113,6 +113,7 @@ class Trainer:
             for _ in range(learner_spec.gradient_steps):
                 batch = self.buffer.sample(learner_spec.batch_size, self.rng)
                 self.windows.add_losses(self.learner.update(batch))
+                self.windows.add_losses(self.method.learn(batch))
             self.counters.update_rounds += 1
 
     def _finish_episodes(self, result) -> list[dict[str, Any]]:

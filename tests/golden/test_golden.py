@@ -65,12 +65,18 @@ def native_runs(tmp_path_factory) -> tuple[str, Path]:
     return kind, _train_in_fresh_process(tmp_path_factory.mktemp("native"), portable=False)
 
 
-def test_every_golden_spec_has_numbers_in_every_set():
+def test_every_golden_spec_has_portable_numbers_and_every_set_is_a_golden_run():
+    # A native set holds the runs its CPU kind recorded: a run whose numbers changed on purpose
+    # is recorded again on the kinds at hand, and its stale numbers leave the other kinds' sets.
     assert golden_names(), "no golden specs"
     sets = sorted(p for p in EXPECTED_ROOT.iterdir() if p.is_dir())
     assert EXPECTED_ROOT / PORTABLE_KIND in sets
     for name in golden_names():
-        assert [s.name for s in sets if not (s / name / "eval.json").exists()] == [], name
+        assert (EXPECTED_ROOT / PORTABLE_KIND / name / "eval.json").exists(), name
+    for kind in sets:
+        runs = {p.name for p in kind.iterdir() if p.is_dir()}
+        assert runs <= set(golden_names()), f"{kind.name}: {sorted(runs - set(golden_names()))}"
+        assert runs, f"{kind.name} holds no golden run"
 
 
 @pytest.mark.parametrize("name", golden_names())
@@ -84,6 +90,8 @@ def test_portable_golden_run_reproduces_bit_for_bit(name: str, portable_runs: Pa
 @pytest.mark.parametrize("name", golden_names())
 def test_native_golden_run_reproduces_bit_for_bit(name: str, native_runs: tuple[str, Path]):
     kind, runs = native_runs
+    if not (EXPECTED_ROOT / kind / name).is_dir():
+        pytest.skip(f"expected/{kind}/ has no numbers of {name}: record them on this kind of CPU")
     assert differences(runs / name, EXPECTED_ROOT / kind / name) == []
 
 

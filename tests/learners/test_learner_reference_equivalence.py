@@ -54,3 +54,29 @@ def test_batched_update_equals_per_agent_reference(
     assert grad_clip is None or clipped
     assert learner.actor_steps == 6 // learner.policy_delay
     assert _max_difference(learner, reference) < 1e-5
+
+
+@pytest.mark.parametrize("algorithm", ["maddpg", "matd3"])
+@pytest.mark.parametrize("masked", [False, True])
+def test_credit_fields_equal_the_per_agent_reference(algorithm: str, masked: bool):
+    """Rows where agents were overridden (design §5): each agent's own slot, absorption and loss
+    mask, taken by the batched learner as the textbook per-agent learner takes them."""
+    spec = LearnerSpec(
+        algorithm=algorithm, hidden_sizes=(32, 32), grad_clip=None, tau=0.1,
+        actor_preactivation_penalty=1e-2,
+    )  # fmt: skip
+    learner = MATD3(spec, n_agents=3, obs_dim=5, seed=3)
+    reference = ReferenceMATD3(learner)
+    rng = np.random.default_rng(1)
+    for _ in range(6):
+        batch = make_batch(rng)
+        absorbed = rng.random((64, 3)) < 0.3
+        batch["absorbed"] = absorbed
+        batch["own_actions"] = np.where(
+            absorbed[:, :, None], rng.uniform(-1, 1, (64, 3, 2)), batch["actions"]
+        ).astype(np.float32)
+        if masked:
+            batch["learns"] = rng.random((64, 3)) < 0.6
+        learner.update(batch)
+        reference.update(batch)
+    assert _max_difference(learner, reference) < 1e-5

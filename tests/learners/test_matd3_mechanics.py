@@ -12,7 +12,6 @@ from pydantic import ValidationError
 
 from dsmarl.learners import MATD3, DeviceError, NonFiniteError
 from dsmarl.spec.learner import LearnerSpec
-from dsmarl.spec.shield import SailrSpec
 
 
 def _learner(algorithm: str = "matd3", seed: int = 0, **spec) -> MATD3:
@@ -115,9 +114,9 @@ def test_terminal_does_not_bootstrap_but_truncation_does():
         q_next = learner.critic_target(x).view(3, 4)
     assert torch.equal(y[:, [0, 2]], r[:, [0, 2]])
     assert torch.allclose(y[:, [1, 3]], r[:, [1, 3]] + 0.9 * q_next[:, [1, 3]], atol=1e-6)
-    # SAILR's per-agent absorption: agent 1 of transition 1 does not bootstrap, the others do
-    batch["intervened"] = np.zeros((4, 3), dtype=bool)
-    batch["intervened"][1, 1] = True
+    # A per-agent absorbing row: agent 1 of transition 1 does not bootstrap, the others do
+    batch["absorbed"] = np.zeros((4, 3), dtype=bool)
+    batch["absorbed"][1, 1] = True
     y2 = learner.critic_targets(batch)
     assert y2[1, 1] == r[1, 1]
     assert torch.allclose(y2[0, 1], y[0, 1]) and torch.allclose(y2[2, 1], y[2, 1])
@@ -191,46 +190,3 @@ def test_cuda_without_a_device_is_a_clear_error():
     with pytest.raises(DeviceError, match="cuda"):
         MATD3(LearnerSpec.model_construct(**{**LearnerSpec().model_dump(), "device": "cuda",
               "hidden_sizes": (16, 16)}), n_agents=3, obs_dim=5, seed=0)  # fmt: skip
-
-
-def test_sailr_cost_critic_targets_and_learning():
-    learner = MATD3(
-        LearnerSpec(hidden_sizes=(16, 16)), 3, 5, seed=0, sailr=SailrSpec(cost_gamma=0.5)
-    )
-    assert learner.cost_critic is not None
-    rng = np.random.default_rng(0)
-    batch = make_batch(rng, size=32)
-    batch["cost"] = (rng.random((32, 3)) < 0.3).astype(np.float32)
-    batch["next_backup_actions"] = rng.uniform(-1, 1, (32, 3, 2)).astype(np.float32)
-    batch["terminal"][:2] = [True, False]
-    t = {k: torch.as_tensor(v, dtype=torch.float32) for k, v in batch.items()}
-    y = learner.cost_critic.td_targets(
-        t["cost"], t["next_obs"], t["next_backup_actions"], (1 - t["terminal"]).unsqueeze(1)
-    )
-    with torch.no_grad():
-        q_next = learner.cost_critic.values(t["next_obs"], t["next_backup_actions"], target=True)
-    assert torch.equal(y[0], t["cost"][0])  # terminal: no bootstrap
-    assert torch.allclose(y[1], t["cost"][1] + 0.5 * q_next[1])
-    values = learner.cost_values(batch["obs"], batch["actions"])
-    assert values.shape == (32, 3)
-    first = learner.update(batch)["cost_loss"]
-    for _ in range(30):
-        last = learner.update(batch)["cost_loss"]
-    assert last < first
-    # each agent's cost critic sees only its own (o_i, a_i): agent 0's value ignores agent 1's input
-    changed = batch["obs"].copy()
-    changed[:, 1] += 10
-    after = learner.cost_values(changed, batch["actions"])
-    assert np.array_equal(after[:, 0], learner.cost_values(batch["obs"], batch["actions"])[:, 0])
-
-
-def test_non_finite_cost_loss_raises_before_the_cost_step():
-    learner = MATD3(LearnerSpec(hidden_sizes=(8,)), 3, 5, seed=0, sailr=SailrSpec())
-    rng = np.random.default_rng(0)
-    batch = make_batch(rng, size=16)
-    batch["cost"] = np.full((16, 3), np.inf, dtype=np.float32)
-    batch["next_backup_actions"] = np.zeros((16, 3, 2), dtype=np.float32)
-    before = _params(learner.cost_critic.net)
-    with pytest.raises(NonFiniteError, match="cost_loss"):
-        learner.update(batch)
-    assert _same(before, _params(learner.cost_critic.net))

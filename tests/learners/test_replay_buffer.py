@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from dsmarl.learners import ReplayBuffer, sailr_fields
+from dsmarl.learners import ReplayBuffer, cost_fields, credit_fields
 
 
 def _block(start: int, count: int, n: int = 2, d: int = 3) -> dict[str, np.ndarray]:
@@ -64,7 +64,7 @@ def test_sampling_is_uniform_over_the_filled_part_and_reproducible():
 
 
 def test_state_dict_round_trip_is_exact_and_small():
-    fields = sailr_fields(2)
+    fields = credit_fields(2, 2, masked=True) | cost_fields(2, 2)
     buffer = ReplayBuffer(10, n_agents=2, obs_dim=3, extra_fields=fields)
     rng = np.random.default_rng(0)
 
@@ -72,8 +72,9 @@ def test_state_dict_round_trip_is_exact_and_small():
         return {
             "cost": rng.random((count, 2)).astype(np.float32),
             "next_backup_actions": rng.random((count, 2, 2)).astype(np.float32),
-            "applied_actions": rng.random((count, 2, 2)).astype(np.float32),
-            "intervened": rng.random((count, 2)) < 0.5,
+            "own_actions": rng.random((count, 2, 2)).astype(np.float32),
+            "absorbed": rng.random((count, 2)) < 0.5,
+            "learns": rng.random((count, 2)) < 0.5,
         }
 
     buffer.add(**_block(0, 7), **extras(7))

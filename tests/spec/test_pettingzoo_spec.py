@@ -202,9 +202,17 @@ BAD_MPE = [
         "stores the proposal",
         "  backup: {policy: mpe_repulsive_field}\n",
         "  backup: {policy: mpe_repulsive_field}\n  intervene_stores: proposed\n",
+        13,
+        "shield.proposal_penalty",
+        "this task has no crash penalty to default to; set proposal_penalty",
+    ),
+    (
+        "a penalty nothing pays",
+        "  backup: {policy: mpe_repulsive_field}\n",
+        "  backup: {policy: mpe_repulsive_field}\n  proposal_penalty: 5.0\n",
         17,
-        "shield.intervene_stores",
-        "crash penalty",
+        "shield.proposal_penalty",
+        "which this spec never stores",
     ),
 ]
 

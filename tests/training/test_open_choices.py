@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import torch
 
 from dsmarl.learners import exploration_sigma
 from dsmarl.shield import conservative_thresholds
@@ -37,14 +38,18 @@ def test_intervene_stores_both_keeps_what_happened_and_adds_the_penalised_propos
     assert len(trainer.buffer) == 2 * b  # every environment had an override
     data = trainer.buffer.data
     applied, proposal = ({k: v[s] for k, v in data.items()} for s in (slice(0, b), slice(b, 2 * b)))
-    # What happened: the backup's actions, the real rewards, nobody absorbed.
-    np.testing.assert_allclose(applied["actions"], trainer.method.shield.backup(before), atol=1e-6)
-    assert not applied["intervened"].any()
+    # What happened: the backup's actions, the real rewards, nobody absorbed, everyone learns.
+    backup = trainer.method.shield.backup(before)
+    np.testing.assert_allclose(applied["actions"], backup, atol=1e-6)
+    np.testing.assert_array_equal(applied["own_actions"], applied["actions"])
+    assert not applied["absorbed"].any() and applied["learns"].all()
     assert (applied["rewards"] > -spec.env.reward.crash).any()
-    # The counterfactual: the same states, the proposals, absorbing with the crash penalty.
+    # The counterfactual: the same states and applied actions, each agent's own slot its
+    # proposal, absorbing with the crash penalty, for the overridden agents' losses only.
     np.testing.assert_array_equal(proposal["obs"], applied["obs"])
-    np.testing.assert_allclose(proposal["actions"], proposed, atol=1e-6)
-    assert proposal["intervened"].all()
+    np.testing.assert_array_equal(proposal["actions"], applied["actions"])
+    np.testing.assert_allclose(proposal["own_actions"], proposed, atol=1e-6)
+    assert proposal["absorbed"].all() and proposal["learns"].all()
     np.testing.assert_allclose(proposal["rewards"], -spec.env.reward.crash)
     np.testing.assert_array_equal(proposal["next_obs"], applied["next_obs"])
 
@@ -57,7 +62,7 @@ def test_intervene_stores_both_adds_nothing_where_nobody_was_overridden(tiny_spe
     trainer = Trainer(spec)
     trainer.step()
     assert len(trainer.buffer) == spec.env.num_envs
-    assert not trainer.buffer.data["intervened"][: spec.env.num_envs].any()
+    assert not trainer.buffer.data["absorbed"][: spec.env.num_envs].any()
 
 
 def test_conservative_thresholds_take_each_categorys_largest_over_the_last_k_windows():
@@ -102,7 +107,7 @@ class ScriptedCostCritic:
     def __init__(self) -> None:
         self.calls = 0
 
-    def cost_values(self, observations, actions):
+    def evaluate(self, observations, actions):
         self.calls += 1
         values = np.zeros(observations.shape[:2])
         if self.calls == 1:  # the proposal's value (the backup's is the second call)
@@ -118,7 +123,7 @@ def test_sailr_backup_until_episode_end(tiny_spec, change, latch):
     )  # fmt: skip
     method = build_method(spec)
     assert isinstance(method, SailrMethod)
-    method.bind(ScriptedCostCritic())
+    method.cost_critic = ScriptedCostCritic()
     b, n = spec.env.num_envs, 3
     obs = np.zeros((b, n, 15))
     proposed = np.full((b, n, 2), 0.5)
@@ -144,11 +149,16 @@ def test_sailr_latch_is_in_the_checkpoint(tiny_spec, change):
     trainer = Trainer(spec)
     for _ in range(5):
         trainer.step()
+    trainer.method.learn(trainer.buffer.sample(16, np.random.default_rng(0)))  # off its init
     state = trainer.state_dict()
     assert state["method"] is not None
     again = Trainer(spec)
     again.load_state_dict(state)
     np.testing.assert_array_equal(again.method.latched, trainer.method.latched)
+    # The cost critic is the method's, and comes back with it.
+    weights = [p.detach() for p in trainer.method.cost_critic.net.parameters()]
+    restored = [p.detach() for p in again.method.cost_critic.net.parameters()]
+    assert all(torch.equal(a, b) for a, b in zip(weights, restored, strict=True))
 
 
 def test_shield_precision_leaves_the_evaluation_unchanged(tiny_spec, change):

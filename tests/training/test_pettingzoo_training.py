@@ -169,3 +169,31 @@ def test_a_factory_file_is_copied_into_the_run_which_works_moved_and_only_when_t
     trusted = CliRunner().invoke(app, command[3:])
     assert trusted.exit_code == 0, trusted.output
     assert "success_rate" in trusted.output
+
+
+def test_storing_the_proposal_trains_on_a_pettingzoo_task(tmp_path: Path, tiny_spec, change):
+    """intervene_stores: proposed on specs/mpe-spread/ds-maddpg.yaml, with the penalty a
+    PettingZoo task must name (it has no crash penalty; design §5), at a tiny budget."""
+    spec_text = (HERE.parents[1] / "specs/mpe-spread/ds-maddpg.yaml").read_text()
+    spec_text = spec_text.replace(
+        "  window: 100\n", "  window: 100\n  intervene_stores: proposed\n  proposal_penalty: 25.0\n"
+    )
+    spec_file = tmp_path / "ds-maddpg-proposed.yaml"
+    spec_file.write_text(spec_text)
+    spec = load_spec(spec_file)
+    tiny = load_spec(TINY_MPE)  # its budget: 4 copies, 40 + 40 episodes, windows of 10
+    spec = change(
+        spec, env={"num_envs": 4}, learner=tiny.learner.model_dump(),
+        shield={"window": 10}, schedule=[p.model_dump() for p in tiny.schedule],
+        evaluation=tiny.evaluation.model_dump(),
+    )  # fmt: skip
+    assert spec.shield.intervene_stores == "proposed"
+    train(spec, tmp_path / "run", threads=1)
+    rows = RunDir(tmp_path / "run").metric_rows()
+    assert {row["mode"] for row in rows} == {"terminate", "intervene"}
+    assert any(float(row["intervention_rate"]) > 0 for row in rows if row["mode"] == "intervene")
+    assert RunDir(tmp_path / "run").evaluation()["shielded"]["episodes"] == 20
+    # Without the penalty the same spec is refused, naming the field (exit 2).
+    spec_file.write_text(spec_text.replace("  proposal_penalty: 25.0\n", ""))
+    refused = CliRunner().invoke(app, ["spec", "validate", str(spec_file)])
+    assert refused.exit_code == 2 and "shield.proposal_penalty" in refused.output

@@ -43,7 +43,7 @@ def test_intervene_mode_applied_stores_the_backup_action(tiny_spec, change):
     rows = {k: v[: spec.env.num_envs] for k, v in trainer.buffer.data.items()}
     backup = trainer.method.shield.backup(before)
     np.testing.assert_allclose(rows["actions"], backup, atol=1e-6)
-    assert "intervened" not in rows
+    assert "absorbed" not in rows and "own_actions" not in rows
 
 
 def test_intervene_mode_proposed_stores_an_absorbing_penalised_proposal(tiny_spec, change):
@@ -54,11 +54,15 @@ def test_intervene_mode_proposed_stores_an_absorbing_penalised_proposal(tiny_spe
     )
     expected = Trainer(spec)
     proposed = expected.learner.act(expected.observations, 0.3)
+    before = expected.observations.copy()
     trainer = Trainer(spec)
     trainer.step()
     rows = {k: v[: spec.env.num_envs] for k, v in trainer.buffer.data.items()}
-    np.testing.assert_allclose(rows["actions"], proposed, atol=1e-6)
-    assert rows["intervened"].all()
+    # Every agent was overridden: each one's own slot holds its proposal, absorbing with the
+    # crash penalty, beside the actions the others applied (the backup's).
+    np.testing.assert_allclose(rows["own_actions"], proposed, atol=1e-6)
+    np.testing.assert_allclose(rows["actions"], trainer.method.shield.backup(before), atol=1e-6)
+    assert rows["absorbed"].all()
     np.testing.assert_allclose(rows["rewards"], -spec.env.reward.crash)
     assert not rows["terminal"].any()  # the episode goes on; only the agent's learner absorbs
 
