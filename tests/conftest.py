@@ -8,3 +8,12 @@ ROOT = Path(__file__).resolve().parents[1]
 @pytest.fixture
 def repo_root() -> Path:
     return ROOT
+
+
+def pytest_addoption(parser):
+    parser.addoption(
+        "--break-learner",
+        choices=["actor-sign", "reward-free", "frozen-targets"],
+        default=None,
+        help="run tests/learning with a deliberately broken learner (tests/learning/conftest.py)",
+    )
