@@ -80,6 +80,10 @@ backup_policies = Registry("backup policy", builtin=("repulsive_field",))
 # and its real unsafety events and success (`dsmarl.spec.pettingzoo_env`, design §15).
 action_maps = Registry("action map", builtin=("force",))
 outcome_functions = Registry("outcome function")
+# Vectorised implementations of a PettingZoo task's environment (`env.kernel`): a class
+# `(task, num_envs, seed)` stepping all copies at once, with a module-level
+# `unsupported(factory, kwargs) -> str | None` saying where it cannot stand for the factory.
+env_kernels = Registry("environment kernel")
 
 register_metric = metrics.register
 register_backup_policy = backup_policies.register

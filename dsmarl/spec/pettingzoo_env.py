@@ -43,7 +43,7 @@ from pydantic import (
 from pydantic_core import PydanticCustomError
 
 from dsmarl.core.layout import SliceLayout
-from dsmarl.core.registry import action_maps, outcome_functions
+from dsmarl.core.registry import action_maps, env_kernels, outcome_functions
 from dsmarl.spec import action_maps as _builtin_action_maps  # noqa: F401  (registers "force")
 from dsmarl.spec.base import SpecModel
 from dsmarl.spec.env import EnvSpec
@@ -190,6 +190,14 @@ class PettingZooEnvSpec(SpecModel):
     )
     motion: MotionSpec = Field(description="The agent's motion model.")
     outcomes: OutcomesSpec = Field(description="Real unsafety events and success.")
+    kernel: str | None = Field(
+        None,
+        description=(
+            "A registered vectorised implementation of the factory's environment that steps "
+            "all copies at once (mpe_spread: mpe2.simple_spread_v4 in numba, the same numbers; "
+            "design §15); null: the copies are stepped one after the other."
+        ),
+    )
 
     _task: TaskShape | None = PrivateAttr(None)
     _layout: SliceLayout | None = PrivateAttr(None)
@@ -208,6 +216,20 @@ class PettingZooEnvSpec(SpecModel):
     @classmethod
     def _registered_map(cls, name: str) -> str:
         return action_maps.check(name)
+
+    @field_validator("kernel")
+    @classmethod
+    def _registered_kernel(cls, name: str | None) -> str | None:
+        return None if name is None else env_kernels.check(name)
+
+    @model_validator(mode="after")
+    def _kernel_fits(self) -> PettingZooEnvSpec:
+        if self.kernel is not None:
+            kernel = env_kernels.get(self.kernel)
+            problem = _kernel_problem(kernel, self.factory, self.kwargs)
+            if problem is not None:
+                raise located(("kernel",), problem)
+        return self
 
     @model_validator(mode="after")
     def _probe(self) -> PettingZooEnvSpec:
@@ -293,6 +315,12 @@ class PettingZooEnvSpec(SpecModel):
 
         events = {event: flags(key) for event, key in self.outcomes.events.items()}
         return StepOutcomes(events, flags(self.outcomes.success).all(axis=1))
+
+
+def _kernel_problem(kernel: Any, factory: str, kwargs: dict[str, Any]) -> str | None:
+    import sys
+
+    return sys.modules[kernel.__module__].unsupported(factory, kwargs)
 
 
 # ------------------------------------------------------------------------ the env's discriminator

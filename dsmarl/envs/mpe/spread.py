@@ -394,3 +394,7 @@ def spread_outcomes(
     return StepOutcomes(
         {"cross": began.reshape(after.shape[:2])}, covered_by_distinct_agents(after, layout)
     )
+
+
+# The environment's kernel (`env.kernel: mpe_spread`), registered with the rest of the task.
+from dsmarl.envs.mpe import spread_kernel  # noqa: E402, F401
