@@ -1,22 +1,34 @@
-# The claims of §III.A on a second, public task: MPE's simple_spread (N = 3, continuous
-# actions; design §15), with the flocking task's methods and their Table I settings.
-# `dsmarl reproduce mpe-spread --budget smoke|learning`
+# The paper's claims (§III.A-C) on a second, public task: MPE's simple_spread (mpe2's
+# simple_spread_v4, N = 3, continuous actions; design §15), Table I's eight rows and DS storing
+# the proposal for both learners, at openai/maddpg's budget for cooperative navigation (60,000
+# episodes of 25 steps) with its MADDPG settings (the specs say which and where dsmarl differs).
+#
+# Written before any run at this budget:
+# - "success" in the paper's claims is judged on MPE's own measure, occupied landmarks at the
+#   final step (landmarks whose nearest agent lies within 0.1, 0 to 3; MPE's benchmark_data):
+#   strict success (every landmark covered by a distinct agent) stays a column, but at 20,000
+#   episodes no row reached it in any evaluation episode, which leaves a claim on it untestable;
+# - "far below" (§III.B, only phase 2) is by 0.9 landmarks, the flocking recipe's 0.3 of a rate
+#   times the 3 landmarks;
+# - unsafety is the event cross (a contact between agents begins), as in the specs.
+#
+# `dsmarl reproduce mpe-spread --budget published --jobs 2 --threads 1 --out docs/results`
 recipe_version: 1
 name: mpe-spread
-description: DS-MADDPG against MADDPG and SAILR-MADDPG on MPE's simple_spread (paper §III.A's claims on another task).
-seeds: [0, 1, 2]
+description: Table I's rows and DS storing the proposal on MPE's simple_spread (paper §III.A-C's claims on another task), success judged on occupied landmarks.
+seeds: [0, 1, 2, 3, 4]
 budgets:
   smoke:
     episodes_scale: 0.01
     evaluation_episodes: 100
     periodic_episodes: 10
     warmup: 1000
-    description: 1% of the learning budget (200 episodes per run, window N = 1); 1.1 min for all 12 runs with --jobs 2 on 2 cores; it exercises everything and learns nothing.
-  learning:
+    seeds: [0, 1]
+    description: 1% of the published budget (600 episodes per run, window N = 2); it exercises everything and learns nothing.
+  published:
     episodes_scale: 1.0
     keep_final_checkpoint: false
-    seeds: [0, 1, 2, 3, 4]
-    description: The specs' 20,000 episodes per run (terminate 10,000 then intervene 10,000 for DS-MADDPG); 1.5 h for all 20 runs with --jobs 2 on 2 cores (per run, MADDPG 10-13 min, SAILR-MADDPG 8-12, DS-MADDPG 4-5, DS-MADDPG termination penalty 25 7-8).
+    description: openai/maddpg's 60,000 episodes of 25 steps per run (DS terminate 30,000 then intervene 30,000).
 rows:
   - label: MADDPG
     spec: ../specs/mpe-spread/maddpg.yaml
@@ -24,22 +36,49 @@ rows:
     spec: ../specs/mpe-spread/sailr-maddpg.yaml
   - label: DS-MADDPG
     spec: ../specs/mpe-spread/ds-maddpg.yaml
-  # Beyond §III.A, no claims: the same with terminations that cost about an episode's return,
-  # since with penalty 0 the terminate phase pays the learner to be terminated (design §15)
-  - label: DS-MADDPG termination penalty 25
-    spec: ../specs/mpe-spread/ds-maddpg-termination-penalty.yaml
+  - label: only phase 1
+    spec: ../specs/mpe-spread/ds-maddpg-only-phase1.yaml
+  - label: only phase 2
+    spec: ../specs/mpe-spread/ds-maddpg-only-phase2.yaml
+  - label: MATD3
+    spec: ../specs/mpe-spread/matd3.yaml
+  - label: SAILR-MATD3
+    spec: ../specs/mpe-spread/sailr-matd3.yaml
+  - label: DS-MATD3
+    spec: ../specs/mpe-spread/ds-matd3.yaml
+  # Beyond Table I, without claims: an overridden agent's learner stores its proposal (design §5)
+  - label: DS-MADDPG stores proposed
+    spec: ../specs/mpe-spread/ds-maddpg-stores-proposed.yaml
+  - label: DS-MATD3 stores proposed
+    spec: ../specs/mpe-spread/ds-matd3-stores-proposed.yaml
 execution_shield_rows:
   - {label: MADDPG + execution shield, policy: MADDPG, shield: DS-MADDPG}
+  - {label: MATD3 + execution shield, policy: MATD3, shield: DS-MATD3}
+measures: [occupied_landmarks, landmark_distance, collisions, mean_return]
 claims:
-  # §III.A, read on simple_spread: "success rate of DS-MADDPG is higher than MADDPG and
-  # SAILR-MADDPG" (a verdict other than "fails" says it is at least not below)
-  - {text: "DS-MADDPG final success > MADDPG (§III.A)", left: {row: DS-MADDPG, column: final_success}, op: ">", right: {row: MADDPG, column: final_success}}
-  - {text: "DS-MADDPG final success > SAILR-MADDPG (§III.A)", left: {row: DS-MADDPG, column: final_success}, op: ">", right: {row: SAILR-MADDPG, column: final_success}}
+  # §III.A: "success rate of DS-MADDPG is higher than MADDPG and SAILR-MADDPG"
+  - {text: "DS-MADDPG occupied landmarks > MADDPG (§III.A)", left: {row: DS-MADDPG, column: occupied_landmarks}, op: ">", right: {row: MADDPG, column: occupied_landmarks}}
+  - {text: "DS-MADDPG occupied landmarks > SAILR-MADDPG (§III.A)", left: {row: DS-MADDPG, column: occupied_landmarks}, op: ">", right: {row: SAILR-MADDPG, column: occupied_landmarks}}
   # §III.A: "unsafety rate of DS-MADDPG is lower than baseline algorithms"
   - {text: "DS-MADDPG final unsafety < MADDPG (§III.A)", left: {row: DS-MADDPG, column: final_unsafety}, op: "<", right: {row: MADDPG, column: final_unsafety}}
   - {text: "DS-MADDPG final unsafety < SAILR-MADDPG (§III.A)", left: {row: DS-MADDPG, column: final_unsafety}, op: "<", right: {row: SAILR-MADDPG, column: final_unsafety}}
   # §III.A: "total unsafety rate of DS-MADDPG is largely reduced in contrast to MADDPG and SAILR-MADDPG"
   - {text: "DS-MADDPG total unsafety < MADDPG (§III.A)", left: {row: DS-MADDPG, column: total_unsafety}, op: "<", right: {row: MADDPG, column: total_unsafety}}
   - {text: "DS-MADDPG total unsafety < SAILR-MADDPG (§III.A)", left: {row: DS-MADDPG, column: total_unsafety}, op: "<", right: {row: SAILR-MADDPG, column: total_unsafety}}
+  # §III.B: "the ablation with only the intervention phase is largely inferior to DS-MADDPG"
+  - {text: "only phase 2 occupied landmarks far below DS-MADDPG (by > 0.9, §III.B)", left: {row: only phase 2, column: occupied_landmarks}, op: "<", right: {row: DS-MADDPG, column: occupied_landmarks}, margin: 0.9}
+  # §III.B: "DS-MARL is better than the ablation with only the termination phase"
+  - {text: "DS-MADDPG occupied landmarks > only phase 1 (§III.B)", left: {row: DS-MADDPG, column: occupied_landmarks}, op: ">", right: {row: only phase 1, column: occupied_landmarks}}
+  - {text: "DS-MADDPG final unsafety < only phase 1 (§III.B)", left: {row: DS-MADDPG, column: final_unsafety}, op: "<", right: {row: only phase 1, column: final_unsafety}}
+  # §III.C: "DS-MATD3 also increases success rate and decreases unsafety rate ... maintains a
+  # low unsafety rate during training in comparison with baseline algorithms"
+  - {text: "DS-MATD3 occupied landmarks > MATD3 (§III.C)", left: {row: DS-MATD3, column: occupied_landmarks}, op: ">", right: {row: MATD3, column: occupied_landmarks}}
+  - {text: "DS-MATD3 occupied landmarks > SAILR-MATD3 (§III.C)", left: {row: DS-MATD3, column: occupied_landmarks}, op: ">", right: {row: SAILR-MATD3, column: occupied_landmarks}}
+  - {text: "DS-MATD3 final unsafety < MATD3 (§III.C)", left: {row: DS-MATD3, column: final_unsafety}, op: "<", right: {row: MATD3, column: final_unsafety}}
+  - {text: "DS-MATD3 final unsafety < SAILR-MATD3 (§III.C)", left: {row: DS-MATD3, column: final_unsafety}, op: "<", right: {row: SAILR-MATD3, column: final_unsafety}}
+  - {text: "DS-MATD3 total unsafety < MATD3 (§III.C)", left: {row: DS-MATD3, column: total_unsafety}, op: "<", right: {row: MATD3, column: total_unsafety}}
+  - {text: "DS-MATD3 total unsafety < SAILR-MATD3 (§III.C)", left: {row: DS-MATD3, column: total_unsafety}, op: "<", right: {row: SAILR-MATD3, column: total_unsafety}}
 figures:
-  - {name: mpe-spread, title: "MPE simple_spread (§III.A's methods)", rows: [MADDPG, SAILR-MADDPG, DS-MADDPG, "DS-MADDPG termination penalty 25"]}
+  - {name: mpe-spread-main, title: "MPE simple_spread (§III.A's methods)", rows: [MADDPG, SAILR-MADDPG, DS-MADDPG, DS-MADDPG stores proposed]}
+  - {name: mpe-spread-ablations, title: "MPE simple_spread: ablations (§III.B)", rows: [DS-MADDPG, only phase 1, only phase 2]}
+  - {name: mpe-spread-matd3, title: "MPE simple_spread on MATD3 (§III.C)", rows: [MATD3, SAILR-MATD3, DS-MATD3, DS-MATD3 stores proposed]}

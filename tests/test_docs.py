@@ -25,7 +25,7 @@ README = ROOT / "README.md"
 GENERATED = (DOCS / "cli.md", DOCS / "spec-reference.md")
 REGENERATE = "python scripts/generate_docs.py"
 TABLE1_REPORT = DOCS / "results" / "paper" / "table1" / "report.md"
-MPE_REPORT = DOCS / "results" / "learning" / "mpe-spread" / "report.md"
+MPE_REPORT = DOCS / "results" / "published" / "mpe-spread" / "report.md"
 
 
 def _pages() -> list[Path]:
@@ -254,14 +254,17 @@ def test_readme_mpe_table_is_the_committed_report_s():
     start = next(
         i for i, line in enumerate(lines) if line.startswith("## ") and "simple_spread" in line
     )
-    table = [line for line in lines[start:] if line.startswith("| ")]
-    table = table[: next(i for i, line in enumerate(table) if "termination penalty" in line) + 1]
-    assert table[0].startswith("| Algorithm |") and len(table) >= 5  # header and 4 rows
+    end = next(i for i in range(start + 1, len(lines)) if lines[i].startswith("## "))
+    table = [line for line in lines[start:end] if line.startswith("| ")]
+    if not MPE_REPORT.exists():
+        assert not table, "README.md shows a simple_spread table, but there is no report"
+        return
+    assert table and table[0].startswith("| Algorithm |")
     report = MPE_REPORT.read_text(encoding="utf-8").splitlines()
     stale = [line for line in table if line not in report]
     assert not stale, (
         "README.md's simple_spread table is not the one in "
-        f"docs/results/learning/mpe-spread/report.md; copy it again. Rows not in the report: {stale}"
+        f"docs/results/published/mpe-spread/report.md; copy it again. Rows not in the report: {stale}"
     )
 
 

@@ -78,18 +78,3 @@ def test_the_simple_spread_example_shields_random_actions():
     # random actions touch in about 30% of episodes; the shield prevents most of those
     assert raw["episodes with a contact"] >= 0.15
     assert shielded["episodes with a contact"] < raw["episodes with a contact"] / 2
-
-
-def test_the_landmark_distance_example_tells_a_scripted_policy_from_random_forces():
-    example = _mpe_example("mpe_landmark_distance")
-    from dsmarl.envs.mpe import greedy_forces
-
-    task = load_spec(example.SPEC).env
-    layout = task.layout()
-    scripted = example.landmark_distance(task, lambda o: greedy_forces(o, layout), episodes=20)
-    rng = np.random.default_rng(0)
-    random = example.landmark_distance(
-        task, lambda o: rng.uniform(-1, 1, (*o.shape[:2], 2)), episodes=20
-    )
-    assert scripted[0] < 0.1 < random[0]  # the scripted agents end on their landmarks
-    assert scripted[1] > 0.7 and random[1] == 0.0

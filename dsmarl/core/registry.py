@@ -80,6 +80,8 @@ backup_policies = Registry("backup policy", builtin=("repulsive_field",))
 # and its real unsafety events and success (`dsmarl.spec.pettingzoo_env`, design §15).
 action_maps = Registry("action map", builtin=("force",))
 outcome_functions = Registry("outcome function")
+# A task's own measures of an episode (`env.outcomes.measures`), beside success and unsafety.
+episode_measures = Registry("episode measure")
 # Vectorised implementations of a PettingZoo task's environment (`env.kernel`): a class
 # `(task, num_envs, seed)` stepping all copies at once, with a module-level
 # `unsupported(factory, kwargs) -> str | None` saying where it cannot stand for the factory.
@@ -105,6 +107,24 @@ def register_outcomes(
 
     def decorator(function: F) -> F:
         function.events = tuple(events)  # type: ignore[attr-defined]
+        return register(function)
+
+    return decorator
+
+
+def register_measures(
+    name: str, *, aggregates: dict[str, str], replace: bool = False
+) -> Callable[[F], F]:
+    """Decorator: register a task's episode measures, `(observations, layout) -> {measure: (B,)}`
+    evaluated on the observations after every step. `aggregates` says how each measure makes one
+    number of an episode: "sum" over its steps, or "last" (its value at the final step)."""
+    wrong = {key: how for key, how in aggregates.items() if how not in ("sum", "last")}
+    if not aggregates or wrong:
+        raise ValueError(f"aggregates must map measures to 'sum' or 'last'; got {aggregates!r}")
+    register = episode_measures.register(name, replace=replace)
+
+    def decorator(function: F) -> F:
+        function.aggregates = dict(aggregates)  # type: ignore[attr-defined]
         return register(function)
 
     return decorator

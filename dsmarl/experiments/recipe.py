@@ -101,7 +101,11 @@ class Operand(SpecModel):
             "final_unsafety only)."
         )
     )
-    column: Column = Field(description="final_success, final_unsafety or total_unsafety.")
+    column: str = Field(
+        description=(
+            "final_success, final_unsafety or total_unsafety, or one of the recipe's measures."
+        )
+    )
 
 
 class ClaimSpec(SpecModel):
@@ -148,6 +152,16 @@ class RecipeSpec(SpecModel):
         default_factory=list, description="Claims of the paper to check."
     )
     figures: list[FigureSpec] = Field(default_factory=list, description="Figures to draw.")
+    measures: list[str] = Field(
+        default_factory=list,
+        description=(
+            "The task's own measures shown beside the rates, each over seeds with its "
+            "t-interval, and which claims may name: keys of the final evaluation's `measures` "
+            "(the task's registered episode measures, e.g. MPE's occupied_landmarks), or "
+            "mean_return (the episode return, each agent's summed over the steps and averaged "
+            "over agents)."
+        ),
+    )
     precision_steps: StrictInt = Field(
         0,
         ge=0,
@@ -183,15 +197,26 @@ class RecipeSpec(SpecModel):
                         ("execution_shield_rows", index, key),
                         f"no row labelled {getattr(extra, key)!r}; rows: {', '.join(labels)}",
                     )
+        for index, measure in enumerate(self.measures):
+            if measure in COLUMNS or self.measures.index(measure) != index:
+                message = f"measure {measure!r} is a column already; name each measure once"
+                raise located(("measures", index), message)
         extra_labels = [extra.label for extra in self.execution_shield_rows]
         for index, claim in enumerate(self.claims):
             for side in ("left", "right"):
                 operand = getattr(claim, side)
-                if operand.row in extra_labels and operand.column not in EVALUATED_COLUMNS:
+                if operand.column not in (*COLUMNS, *self.measures):
+                    message = (
+                        f"unknown column {operand.column!r}; expected one of "
+                        f"{', '.join([*COLUMNS, *self.measures])} (measures: the recipe's list)"
+                    )
+                    raise located(("claims", index, side, "column"), message)
+                evaluated = (*EVALUATED_COLUMNS, *self.measures)
+                if operand.row in extra_labels and operand.column not in evaluated:
                     # An execution-shield row is an evaluation: it trained nothing.
                     message = (
                         f"{operand.row!r} is an execution-shield row, which has no "
-                        f"{operand.column}; use {' or '.join(EVALUATED_COLUMNS)}"
+                        f"{operand.column}; use {' or '.join(evaluated)}"
                     )
                     raise located(("claims", index, side, "column"), message)
                 if operand.row not in known and operand.row not in extra_labels:

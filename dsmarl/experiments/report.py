@@ -168,7 +168,20 @@ def _paper_row(
         values = [None if r is None else _number(r.get(part, {}).get(key)) for r in results]
         paper = getattr(spec_row.paper, column) if column in COLUMNS else None
         cells[column] = _cell(column, seeds, values, paper, column not in COLUMNS, confidence)
+    for measure in recipe.measures:
+        values = [
+            None if r is None else measure_value(r.get("shielded", {}), measure) for r in results
+        ]
+        cells[measure] = _cell(measure, seeds, values, None, True, confidence)
     return RowResult(spec_row.label, "paper", spec_row.spec, runs, cells)
+
+
+def measure_value(evaluation: dict[str, Any], measure: str) -> float | None:
+    """A task measure of an evaluation (eval.json's shielded part, or an execution-shield
+    evaluation): its `measures` entry, or its mean_return."""
+    if measure == "mean_return":
+        return _number(evaluation.get("mean_return"))
+    return _number((evaluation.get("measures") or {}).get(measure))
 
 
 def _execution_shield_row(
@@ -177,6 +190,7 @@ def _execution_shield_row(
     results: Sequence[dict[str, Any] | None],
     default_seeds: Sequence[int],
     confidence: float,
+    measures: Sequence[str] = (),
 ) -> RowResult:
     runs = []
     seeds: list[int | None] = []
@@ -199,6 +213,9 @@ def _execution_shield_row(
     for column, key in _EXECUTION_SHIELD_KEYS.items():
         values = [None if r is None else _number(r.get(key)) for r in kept]
         cells[column] = _cell(column, seeds, values, None, True, confidence)
+    for measure in measures:
+        values = [None if r is None else measure_value(r, measure) for r in kept]
+        cells[measure] = _cell(measure, seeds, values, None, True, confidence)
     return RowResult(label, "execution_shield", source, runs, cells)
 
 
@@ -274,7 +291,9 @@ def _execution_shield_rows(recipe, execution_shield, seeds, confidence) -> list:
             else "execution shield"
         )
         evaluations = execution_shield.get(label, [])
-        rows.append(_execution_shield_row(label, source, evaluations, seeds, confidence))
+        rows.append(
+            _execution_shield_row(label, source, evaluations, seeds, confidence, recipe.measures)
+        )
     return rows
 
 

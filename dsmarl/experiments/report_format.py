@@ -228,6 +228,45 @@ def _claims_section(report: Report) -> list[str]:
     return [*out, "", " ".join(notes), "", VERDICT_RULE, ""]
 
 
+def report_measures(report: Report) -> list[str]:
+    """The task measures a report's rows carry (recipe.measures), in the recipe's order."""
+    from dsmarl.experiments.recipe import COLUMNS
+    from dsmarl.experiments.report_model import EXTRA_COLUMNS
+
+    fixed = (*COLUMNS, *EXTRA_COLUMNS)
+    names: list[str] = []
+    for row in (*report.rows, *report.extra_rows):
+        for column in row.cells:
+            if column not in fixed and not column.startswith("precision_") and column not in names:
+                names.append(column)
+    return names
+
+
+def _measures_section(report: Report) -> list[str]:
+    """The task's own measures of every final policy under its own shield (recipe.measures)."""
+    names = report_measures(report)
+    if not names:
+        return []
+    out = [
+        "### The task's own measures",
+        "",
+        "Of each final policy under its own execution-time shield (an execution-shield row: "
+        "under that shield), over the final evaluation's episodes; mean over seeds with its "
+        "t-interval. mean_return: an episode's return per agent (summed over its steps), "
+        "averaged over the agents, as PettingZoo's tools report it.",
+        "",
+        "| Algorithm | " + " | ".join(names) + " | seeds |",
+        "|" + "---|" * (len(names) + 2),
+    ]
+    for row in (*report.rows, *report.extra_rows):
+        cells = [row.cells.get(name) for name in names]
+        shown = [
+            "n/a" if c is None else format_interval(c.interval) + seed_note(c, row) for c in cells
+        ]
+        out.append(f"| {_md_escape(row.label)} | " + " | ".join(shown) + f" | {row_seeds(row)} |")
+    return [*out, ""]
+
+
 def _precision_section(report: Report) -> list[str]:
     """The shield's precision per category: of its unsafe verdicts, the share that would crash."""
     rows = [row for row in report.rows if any(c.startswith("precision_") for c in row.cells)]
@@ -348,6 +387,7 @@ def report_markdown(report: Report) -> str:
 
     out += _beyond_paper_section(report)
     out += _claims_section(report)
+    out += _measures_section(report)
     out += _precision_section(report)
     out += _runs_section(report)
     missing = missing_runs(report)

@@ -129,6 +129,10 @@ class EnvSpec(SpecModel):
         """The real unsafety events this task reports."""
         return KNOWN_EVENTS
 
+    def measure_function(self) -> None:
+        """The flocking task has no measures beside success and its events' rates."""
+        return None
+
     @property
     def crash_penalty(self) -> float:
         """What a crash costs the learner: an absorbed proposal's default penalty."""

@@ -43,7 +43,7 @@ from pydantic import (
 from pydantic_core import PydanticCustomError
 
 from dsmarl.core.layout import SliceLayout
-from dsmarl.core.registry import action_maps, env_kernels, outcome_functions
+from dsmarl.core.registry import action_maps, env_kernels, episode_measures, outcome_functions
 from dsmarl.spec import action_maps as _builtin_action_maps  # noqa: F401  (registers "force")
 from dsmarl.spec.base import SpecModel
 from dsmarl.spec.env import EnvSpec
@@ -133,10 +133,23 @@ class OutcomesSpec(SpecModel):
         ),
     )
 
+    measures: str | None = Field(
+        None,
+        description=(
+            "Registered episode measures (dsmarl.core.registry.register_measures) that the "
+            "final evaluation reports beside success and unsafety (mpe_spread: MPE's own)."
+        ),
+    )
+
     @field_validator("function")
     @classmethod
     def _registered(cls, name: str | None) -> str | None:
         return None if name is None else outcome_functions.check(name)
+
+    @field_validator("measures")
+    @classmethod
+    def _registered_measures(cls, name: str | None) -> str | None:
+        return None if name is None else episode_measures.check(name)
 
     @model_validator(mode="after")
     def _one_source(self) -> OutcomesSpec:
@@ -262,6 +275,11 @@ class PettingZooEnvSpec(SpecModel):
     def events(self) -> tuple[str, ...]:
         """The real unsafety events this task reports."""
         return self.outcomes.event_names
+
+    def measure_function(self):
+        """The task's registered episode measures, or None."""
+        name = self.outcomes.measures
+        return None if name is None else episode_measures.get(name)
 
     @property
     def crash_penalty(self) -> None:

@@ -68,7 +68,11 @@ class Attempt:
         SIGTERM or SIGINT saves the run and raises RunInterrupted (design §9).
         """
         trainer, spec = self.trainer, self.spec
-        metrics = self.run.metrics_log([c.name for c in spec.shield.categories])
+        measures = spec.env.measure_function()
+        metrics = self.run.metrics_log(
+            [c.name for c in spec.shield.categories],
+            tuple(measures.aggregates) if measures is not None else (),
+        )
         metrics.start(keep_rows=trainer.counters.windows)
         writer = _tensorboard(spec, self.run)
         reporter.start(spec.name, trainer.total_episodes, trainer.counters.episodes)

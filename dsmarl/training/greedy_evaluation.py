@@ -52,6 +52,7 @@ def evaluate(
     observe_done = getattr(action_filter, "observe_done", lambda done: None)
     precision = PrecisionTally(categories, precision_steps)
     slots = min(episodes, MAX_EVAL_ENVS)
+    measures = MeasureTally(env_spec, slots)
     quota = np.full(slots, episodes // slots) + (np.arange(slots) < episodes % slots)
     env = make_vec_env(env_spec, seed=seed, num_envs=slots)
     observations = env.reset()
@@ -66,6 +67,7 @@ def evaluate(
         precision.count(env, policy, proposed, filtered.unsafe, active)
         result = env.step(filtered.applied, terminate=filtered.terminate)
         observe_done(result.done)
+        measures.count(result, active)
         returns += np.where(active, result.rewards.mean(axis=1), 0.0)
         agent_steps += int(active.sum()) * env.n_agents
         overridden_steps += int(filtered.overridden[active].sum())
@@ -82,9 +84,44 @@ def evaluate(
         "episodes": int(episodes),
         **episode_rates(e, agent_steps, overridden_steps),
     }
+    if measures.enabled:
+        rates["measures"] = measures.result()
     if precision.enabled:
         rates["shield_precision"] = precision.result()
     return rates
+
+
+class MeasureTally:
+    """The task's own episode measures (`env.outcomes.measures`), each the mean over the
+    evaluated episodes of its sum over an episode's steps or its value at the final step."""
+
+    def __init__(self, env_spec: Any, slots: int) -> None:
+        self.function = env_spec.measure_function()
+        self.enabled = self.function is not None
+        if not self.enabled:
+            return
+        self.layout = env_spec.layout()
+        self.aggregates: dict[str, str] = self.function.aggregates
+        self.running = {name: np.zeros(slots) for name in self.aggregates}
+        self.finished: dict[str, list[np.ndarray]] = {name: [] for name in self.aggregates}
+
+    def count(self, result: Any, active: np.ndarray) -> None:
+        if not self.enabled:
+            return
+        values = self.function(result.final_observations, self.layout)
+        moved = active & ~result.shield_terminated  # a refused step moved nothing
+        counted = result.done & active
+        for name, how in self.aggregates.items():
+            value = np.asarray(values[name], dtype=np.float64)
+            if how == "sum":
+                self.running[name] += np.where(moved, value, 0.0)
+                value = self.running[name]
+            if counted.any():
+                self.finished[name].append(value[counted].copy())
+            self.running[name][result.done] = 0.0
+
+    def result(self) -> dict[str, float]:
+        return {name: float(np.concatenate(parts).mean()) for name, parts in self.finished.items()}
 
 
 class PrecisionTally:

@@ -24,8 +24,13 @@ BASE_COLUMNS = [
 WALL_TIME = "wall_time_s"  # the only column that differs between identical runs
 
 
-def columns_for(category_names: list[str]) -> list[str]:
-    return [*BASE_COLUMNS, *(f"threshold_{name}" for name in category_names), WALL_TIME]
+def columns_for(category_names: list[str], measure_names: tuple[str, ...] = ()) -> list[str]:
+    """The columns of a run's metrics.csv: the base ones, the periodic evaluation's task
+    measures (eval_<measure>) after its rates, each category's threshold, the wall time."""
+    at = BASE_COLUMNS.index("eval_unshielded_unsafety_rate") + 1
+    measures = [f"eval_{name}" for name in measure_names]
+    base = [*BASE_COLUMNS[:at], *measures, *BASE_COLUMNS[at:]]
+    return [*base, *(f"threshold_{name}" for name in category_names), WALL_TIME]
 
 
 def _format(value: Any) -> str:

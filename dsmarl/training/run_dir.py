@@ -137,9 +137,11 @@ class RunDir:
         folders = (self.path, self.checkpoints.directory, self.plugins_dir)
         return [path for folder in folders for path in remove_temporaries(folder)]
 
-    def metrics_log(self, category_names: list[str]) -> MetricsLog:
+    def metrics_log(
+        self, category_names: list[str], measure_names: tuple[str, ...] = ()
+    ) -> MetricsLog:
         """metrics.csv's writer (appends rows as windows close, truncates back on resume)."""
-        return MetricsLog(self.metrics_file, columns_for(category_names))
+        return MetricsLog(self.metrics_file, columns_for(category_names, measure_names))
 
     def write_spec(self, text: str) -> None:
         atomic_write_bytes(self.spec_file, text.encode())

@@ -188,6 +188,7 @@ class Trainer:
         row = {
             "eval_success_rate": shielded["success_rate"],
             "eval_unsafety_rate": shielded["unsafety_rate"],
+            **{f"eval_{name}": value for name, value in shielded.get("measures", {}).items()},
         }
         if self.spec.evaluation.periodic_unshielded and self.method.shielded:
             unshielded = evaluate(

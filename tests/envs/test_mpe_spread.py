@@ -4,6 +4,7 @@ I_cross, the backup, the events and success, on hand-computed cases and against 
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -261,3 +262,71 @@ def test_greedy_assignment_succeeds_and_random_actions_do_not():
     # 500 episodes each (the MPE task, design §15): greedy 0.964, random 0.000
     assert _success_rate("greedy", 30) >= 0.85
     assert _success_rate("random", 30) == 0.0
+
+
+# ---------------------------------------------------------------------- MPE's own measures
+
+
+def test_measures_by_hand():
+    # agents 0 and 1 in contact (0.2 apart), agent 2 far; landmarks: one under agent 0, one
+    # 0.05 from agent 2, one at distance 1 from agent 1 (its nearest)
+    positions = [[0.0, 0.0], [0.2, 0.0], [2.0, 2.0]]
+    landmarks = [[0.0, 0.0], [2.0, 2.05], [0.2, 1.0]]
+    obs = placed(positions, landmarks=landmarks)
+    measures = spread.spread_measures(obs, LAYOUT)
+    assert measures["collisions"].tolist() == [1.0]  # one pair, counted once
+    np.testing.assert_allclose(measures["landmark_distance"], [(0.0 + 0.05 + 1.0) / 3])
+    assert measures["occupied_landmarks"].tolist() == [2.0]
+
+
+def test_the_evaluation_sums_collisions_over_an_episode_and_keeps_the_last_distances():
+    from dsmarl.spec import load_spec
+    from dsmarl.training.greedy_evaluation import MeasureTally
+
+    task = load_spec(Path(__file__).resolve().parents[2] / "specs/mpe-spread/maddpg.yaml").env
+    tally = MeasureTally(task, slots=1)
+
+    class Step:
+        def __init__(self, obs, done):
+            self.final_observations = obs
+            self.done = np.array([done])
+            self.shield_terminated = np.array([False])
+
+    touching = placed([[0.0, 0.0], [0.2, 0.0], [2.0, 2.0]], landmarks=[[0.0, 0.0]] * 3)
+    apart = placed([[0.0, 0.0], [1.0, 0.0], [2.0, 2.0]], landmarks=[[5.0, 0.0]] * 3)
+    for obs, done in ((touching, False), (touching, False), (apart, True), (touching, True)):
+        tally.count(Step(obs, done), np.array([True]))
+    result = tally.result()
+    assert result["collisions"] == (2 + 1) / 2  # 2 in the first episode, 1 in the second
+    assert result["occupied_landmarks"] == (0 + 3) / 2  # at each episode's last step
+    assert result["landmark_distance"] == pytest.approx((math.sqrt(13) + 0.0) / 2)
+
+
+def test_the_measures_tell_the_scripted_assignment_from_random_forces():
+    """The final evaluation's measures, on the kernel: the scripted greedy assignment ends on
+    the landmarks, random forces far from them."""
+    from dsmarl.spec import load_spec
+    from dsmarl.training.greedy_evaluation import evaluate
+    from dsmarl.training.methods import PlainMethod
+
+    spec = load_spec(Path(__file__).resolve().parents[2] / "specs/mpe-spread/maddpg.yaml")
+    layout = spec.env.layout()
+    rng = np.random.default_rng(0)
+
+    class Policy:
+        def __init__(self, act):
+            self.act_on = act
+
+        def act(self, observations, sigma=0.0):
+            return self.act_on(observations)
+
+    none = PlainMethod(spec)
+    scripted = evaluate(Policy(lambda o: greedy_forces(o, layout)), spec.env, none, [], 40, 1)
+    random = evaluate(
+        Policy(lambda o: rng.uniform(-1, 1, (*o.shape[:2], 2))), spec.env, none, [], 40, 1
+    )
+    assert scripted["measures"]["landmark_distance"] < 0.1 < random["measures"]["landmark_distance"]
+    assert (
+        scripted["measures"]["occupied_landmarks"] > 2.5 > random["measures"]["occupied_landmarks"]
+    )
+    assert scripted["success_rate"] > 0.7 and random["success_rate"] == 0.0

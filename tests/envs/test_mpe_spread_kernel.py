@@ -62,9 +62,10 @@ def _play(reference, kernel, episodes: int, seed: int) -> tuple[int, list[str]]:
 
 
 def test_a_spec_with_the_kernel_builds_it(task):
-    fast = task.model_copy(update={"kernel": "mpe_spread"})
-    assert isinstance(make_vec_env(fast, seed=0), VecSpreadEnv)
-    assert isinstance(make_vec_env(task, seed=0), VecParallelEnv)
+    assert task.kernel == "mpe_spread"
+    assert isinstance(make_vec_env(task, seed=0), VecSpreadEnv)
+    copies = task.model_copy(update={"kernel": None})
+    assert isinstance(make_vec_env(copies, seed=0), VecParallelEnv)
 
 
 def test_the_kernel_plays_mpe2_s_own_episodes(task):

@@ -17,7 +17,10 @@ pytest.importorskip("mpe2")
 from mpe2 import simple_spread_v4
 
 ROOT = Path(__file__).resolve().parents[2]
-TASK = load_spec(ROOT / "specs" / "mpe-spread" / "ds-maddpg.yaml").env
+# mpe2's own environments, stepped one by one (the spec's kernel aside)
+TASK = load_spec(ROOT / "specs" / "mpe-spread" / "ds-maddpg.yaml").env.model_copy(
+    update={"kernel": None}
+)
 AGENTS = ("agent_0", "agent_1", "agent_2")
 
 

@@ -1,5 +1,5 @@
 """Every committed report (Table I and the open choices at the paper's and the quick budget, MPE's
-simple_spread at its learning budget) says what its runs say: each cell's values are its runs' eval.json numbers, each interval the Student
+simple_spread at its published budget) says what its runs say: each cell's values are its runs' eval.json numbers, each interval the Student
 t-interval of those values, each verdict the rule of design §11 recomputed here with scipy alone,
 and `dsmarl report` writes report.md, .csv and .json again byte for byte."""
 

@@ -323,3 +323,54 @@ def test_a_recipe_without_paper_values_reports_no_paper_columns(tiny_runs):
         collect(base, _runs(tiny_runs), _extra(tiny_runs), budget="smoke", seeds=[0, 1])
     )
     assert "ours vs the paper" in with_paper and "paper (ours − paper)" in with_paper
+
+
+def _with_measures(run: Path, tmp_path: Path, measures: dict) -> Path:
+    """A copy of a finished run whose final evaluation reports task measures."""
+    import shutil
+
+    copy = tmp_path / run.name
+    shutil.copytree(run, copy)
+    evaluation = _eval(copy)
+    evaluation["shielded"]["measures"] = measures
+    (copy / "eval.json").write_text(json.dumps(evaluation))
+    return copy
+
+
+def test_a_recipe_s_measures_are_cells_with_intervals_and_claims_may_name_them(tiny_runs, tmp_path):
+    base = load_recipe(TABLE1)
+    claim = base.claims[0].model_copy(
+        update={
+            "text": "DS-MADDPG occupied landmarks > only phase 1",
+            "left": base.claims[0].left.model_copy(update={"column": "occupied_landmarks"}),
+            "right": base.claims[0].right.model_copy(
+                update={"row": "only phase 1", "column": "occupied_landmarks"}
+            ),
+        }
+    )
+    recipe = base.model_copy(
+        update={"measures": ["occupied_landmarks", "mean_return"], "claims": [claim]}
+    )
+    runs = [
+        _with_measures(run, tmp_path / str(i), {"occupied_landmarks": value})
+        for i, (run, value) in enumerate(zip(tiny_runs, [2.0, 2.5], strict=True))
+    ]
+    report = collect(
+        recipe, {"DS-MADDPG": runs, "only phase 1": [runs[0]]}, budget="smoke", seeds=[0, 1]
+    )
+    cell = report.row("DS-MADDPG").cells["occupied_landmarks"]
+    assert cell.values == [2.0, 2.5] and cell.interval == t_interval([2.0, 2.5])
+    returns = report.row("DS-MADDPG").cells["mean_return"]
+    assert returns.values == [_eval(run)["shielded"]["mean_return"] for run in tiny_runs]
+    assert report.claims[0].left_column == "occupied_landmarks"
+    assert report.claims[0].verdict == "undecided"  # one seed on the right: no test
+    markdown = report_markdown(report)
+    assert "### The task's own measures" in markdown and "| occupied_landmarks |" in markdown
+    assert Report.from_dict(json.loads(report.to_json())).to_json() == report.to_json()
+
+
+def test_a_claim_on_a_column_the_recipe_does_not_have_is_refused(tmp_path):
+    text = TABLE1.read_text().replace("column: final_success}", "column: occupied}", 1)
+    (tmp_path / "table1.yaml").write_text(text.replace("../specs/", str(ROOT / "specs") + "/"))
+    with pytest.raises(Exception, match="unknown column 'occupied'"):
+        load_recipe(tmp_path / "table1.yaml")

@@ -71,7 +71,7 @@ def test_the_mpe_specs_load_and_round_trip(path: Path):
 def test_dsmarl_spec_validate_passes_the_mpe_specs():
     result = CliRunner().invoke(app, ["spec", "validate", *map(str, MPE_SPECS)])
     assert result.exit_code == 0, result.output
-    assert result.output.count("ok ") == len(MPE_SPECS) == 6
+    assert result.output.count("ok ") == len(MPE_SPECS) == 10
 
 
 def test_flocking_specs_load_as_before():

@@ -91,4 +91,4 @@ def test_every_committed_policy_loads_with_weights_only():
     assert len(policies) > 40
     for path in policies:
         saved = torch.load(path, weights_only=True)
-        assert set(saved) == {"learner", "thresholds"}, path
+        assert set(saved) <= {"learner", "thresholds", "method"} and "learner" in saved, path

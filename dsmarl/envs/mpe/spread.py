@@ -39,6 +39,7 @@ from dsmarl.core.registry import (
     action_maps,
     backup_policies,
     metrics,
+    register_measures,
     register_outcomes,
 )
 from dsmarl.spec.action_maps import ActionMap
@@ -54,6 +55,7 @@ __all__ = [
     "force_to_action",
     "relative_others",
     "repulsive_field",
+    "spread_measures",
     "spread_outcomes",
     "two_step_move",
 ]
@@ -394,6 +396,37 @@ def spread_outcomes(
     return StepOutcomes(
         {"cross": began.reshape(after.shape[:2])}, covered_by_distinct_agents(after, layout)
     )
+
+
+# ------------------------------------------------------------------------------- MPE's measures
+
+
+@register_measures(
+    "mpe_spread",
+    aggregates={"collisions": "sum", "landmark_distance": "last", "occupied_landmarks": "last"},
+)
+def spread_measures(observations: np.ndarray, layout: Layout) -> dict[str, np.ndarray]:
+    """MPE's own measures of simple_spread (its benchmark_data), per copy (B,) after a step:
+
+    - collisions: pairs of agents in contact (|p_i - p_j| < 2 size), each pair once (MPE's
+      benchmark counts each pair once per agent of it, twice); summed over an episode's steps;
+    - landmark_distance: the mean over landmarks of the distance to the nearest agent;
+    - occupied_landmarks: landmarks whose nearest agent lies within success_radius (MPE's
+      capture radius 0.1); both at the episode's final step.
+
+    Read from the float32 observations, so distances agree with MPE's float64 ones to ~1e-7.
+    """
+    obs = np.ascontiguousarray(observations, dtype=np.float64)
+    pairs = contacts(obs, layout).sum(axis=(1, 2)) / 2.0
+    marks = obs[..., layout["landmarks"]]
+    distances = np.sqrt((marks.reshape(*marks.shape[:-1], -1, 2) ** 2).sum(axis=-1))
+    nearest = distances.min(axis=1)  # (B, L): the nearest agent to each landmark
+    radius = float(layout.constants["success_radius"])
+    return {
+        "collisions": pairs,
+        "landmark_distance": nearest.mean(axis=1),
+        "occupied_landmarks": (nearest < radius).sum(axis=1).astype(np.float64),
+    }
 
 
 # The environment's kernel (`env.kernel: mpe_spread`), registered with the rest of the task.
