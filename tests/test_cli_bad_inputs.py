@@ -28,7 +28,6 @@ UNWRITABLE = "/proc/dsmarl-cannot-write-here"  # refused even to root
 # Bad variants of the tiny spec: (name, YAML appended or replacing a line).
 BAD_SPECS = {
     "hidden": ("  hidden_sizes: [16, 16]", "  hidden_sizes: [16, -1]"),
-    "cuda": ("  hidden_sizes: [16, 16]", "  hidden_sizes: [16, 16]\n  device: cuda"),
     "buffer": ("  buffer_size: 4000", "  buffer_size: 100"),
     "batch": ("  batch_size: 64", "  batch_size: true"),
     "initial": (
@@ -49,7 +48,8 @@ def my_clearance(context, observations, actions):
 CASES = [
     ("seed -1", "train {tiny} --seed -1 --out {tmp}/a", 2, "--seed"),
     ("hidden size -1", "train {bad_hidden} --out {tmp}/a", 2, "hidden_sizes"),
-    ("cuda without a GPU", "train {bad_cuda} --out {tmp}/a", 2, "device"),
+    ("cuda without a GPU", "train {tiny} --device cuda --out {tmp}/a", 2, "--device cuda"),
+    ("a device torch has not", "train {tiny} --device tpu --out {tmp}/a", 2, "--device 'tpu'"),
     (
         "episodes-scale inf",
         "train {tiny} --episodes-scale inf --out {tmp}/a",

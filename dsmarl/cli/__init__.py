@@ -128,6 +128,12 @@ def spec_schema() -> None:
     typer.echo(schema())
 
 
+Device = Annotated[
+    str,
+    typer.Option(help="Torch device of the learner: cpu, or cuda (cuda:N) where torch sees one."),
+]
+
+
 @app.command()
 @guarded
 def train(
@@ -151,6 +157,7 @@ def train(
     quiet: Annotated[
         bool, typer.Option("--quiet", help="A log line per window, no live bar.", **FLAG)
     ] = False,
+    device: Device = "cpu",
 ) -> None:
     """Train one spec into a run directory (DS-MARL, SAILR or plain MADDPG / MATD3)."""
     from dsmarl.training import LogReporter, RichReporter, prepare_spec
@@ -162,7 +169,9 @@ def train(
     run_dir = out or Path("runs") / run_dir_name(resolved)
     reporter = LogReporter() if quiet else RichReporter(errors)
     try:
-        result = train_run(resolved, run_dir, resume=resume, threads=threads, reporter=reporter)
+        result = train_run(
+            resolved, run_dir, resume=resume, threads=threads, reporter=reporter, device=device
+        )
     except RunInterrupted as stop:
         again = ["dsmarl", "train", str(spec), "--out", str(run_dir), "--resume"]
         again += ["--seed", str(seed)] if seed is not None else []
@@ -208,6 +217,7 @@ def eval_command(
         bool, typer.Option("--json", help="Print JSON instead of a table.", **FLAG)
     ] = False,
     trust_plugins: TrustPlugins = False,
+    device: Device = "cpu",
 ) -> None:
     """Evaluate a trained policy under its own shield, none, another run's, or given thresholds."""
     import json
@@ -221,6 +231,7 @@ def eval_command(
             run_dir, episodes=episodes, no_shield=no_shield, shield_from=shield_from,
             thresholds=parsed, final_thresholds=final_thresholds,
             conservative_windows=conservative_windows, precision_steps=precision_steps,
+            device=device,
         )  # fmt: skip
     if json_out:
         typer.echo(json.dumps(result, indent=2))
@@ -271,6 +282,7 @@ def reproduce(
     dry_run: Annotated[
         bool, typer.Option("--dry-run", help="Print the plan and estimated time only.", **FLAG)
     ] = False,
+    device: Device = "cpu",
 ) -> None:
     """Train what a paper artefact needs (skipping finished runs), then report and plot."""
     from dsmarl.experiments.reproduce import reproduce as run_recipe
@@ -278,7 +290,7 @@ def reproduce(
     result = run_recipe(
         targets, budget=budget, seeds=seeds, jobs=jobs, executor=executor, address=address,
         out=out, threads=threads, rows=[r.strip() for r in rows.split(",")] if rows else None,
-        dry_run=dry_run, console=errors, report_console=console,
+        dry_run=dry_run, console=errors, report_console=console, device=device,
     )  # fmt: skip
     for name, report_dir in result.reports.items():
         errors.print(f"{name}: report in {escape(str(report_dir))}", highlight=False)
@@ -342,6 +354,7 @@ def render(
     ] = False,
     out: Annotated[Path, typer.Option(help="GIF file to write.")] = Path("flocking.gif"),
     trust_plugins: TrustPlugins = False,
+    device: Device = "cpu",
 ) -> None:
     """Write a GIF of one environment: a trained policy (with its shield) or a built-in one."""
     from dsmarl.spec.plugins import trusting_plugins
@@ -349,6 +362,12 @@ def render(
 
     with trusting_plugins(trust_plugins):
         written = render_run(
-            out, run_dir, policy=policy, episodes=episodes, seed=seed, shield=not no_shield
+            out,
+            run_dir,
+            policy=policy,
+            episodes=episodes,
+            seed=seed,
+            shield=not no_shield,
+            device=device,
         )
     console.print(f"wrote {escape(str(written))}", highlight=False)

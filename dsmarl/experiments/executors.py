@@ -56,7 +56,7 @@ def _train_one(request: RunRequest, threads: int) -> Outcome:
         return Outcome(request.run_dir, False, NOT_STARTED, _stopped_by)
     warnings.showwarning = show
     try:
-        train(request.spec, request.run_dir, resume=True, threads=threads)
+        train(request.spec, request.run_dir, resume=True, threads=threads, device=request.device)
         return Outcome(request.run_dir, True)
     except RunInterrupted as stop:
         _stopped_by = stop.signum

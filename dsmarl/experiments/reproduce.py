@@ -9,7 +9,7 @@ from __future__ import annotations
 import contextlib
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from rich.console import Console
@@ -35,6 +35,7 @@ from dsmarl.experiments.run_requests import (
     refuse_runs_of_other_specs,
 )
 from dsmarl.training.manifest import git_commit, now
+from dsmarl.training.run import check_device
 from dsmarl.training.run_dir import RunDir
 from dsmarl.training.stop_signals import Interrupted, StopSignals, signal_name
 
@@ -156,8 +157,10 @@ def reproduce(
     dry_run: bool = False,
     console: Console | None = None,
     report_console: Console | None = None,
+    device: str = "cpu",
 ) -> Reproduction:
-    """Train what the recipe(s) need at `budget`, then write the report and figures.
+    """Train what the recipe(s) need at `budget` (each run on the torch `device`), then write
+    the report and figures.
 
     `rows`: train only these row labels (the report shows every row, missing ones as missing).
     Progress goes to `console` (stderr), the report's tables to `report_console` (stdout).
@@ -171,9 +174,11 @@ def reproduce(
     targets = [target] if isinstance(target, str) else list(target)
     names = list(dict.fromkeys(n for t in targets for n in (TARGETS if t == "all" else (t,))))
     recipes = [(path, load_recipe(path)) for path in map(find_recipe, names)]
+    check_device(device)
     plan, plans = plan_reproduction(
         recipes, budget, out, seeds=seeds, rows=rows, jobs=jobs, threads=threads
     )
+    plan = replace(plan, todo=[replace(request, device=device) for request in plan.todo])
     console.print(plan.describe(), highlight=False)
     result = Reproduction()
     if dry_run:

@@ -20,6 +20,7 @@ class RunRequest:
     seed: int
     spec: ExperimentSpec
     run_dir: Path
+    device: str = "cpu"  # the torch device the run trains on (no part of its experiment)
 
 
 def slug(text: str) -> str:

@@ -35,6 +35,7 @@ so that critic i sees (o, a_1..own_i..a_n): the others' actions are always the o
 from __future__ import annotations
 
 import copy
+import warnings
 from collections.abc import Mapping
 
 import numpy as np
@@ -49,12 +50,19 @@ Batch = Mapping[str, "np.ndarray | torch.Tensor"]
 
 
 def resolve_device(name: str) -> torch.device:
-    if name == "cuda" and not torch.cuda.is_available():
+    """The torch device `name` (cpu, cuda, cuda:N), or DeviceError if this machine has none."""
+    try:
+        device = torch.device(name)
+    except RuntimeError:
+        raise DeviceError(f"--device {name!r}: expected cpu, cuda or cuda:N") from None
+    if device.type not in ("cpu", "cuda"):
+        raise DeviceError(f"--device {name!r}: expected cpu, cuda or cuda:N")
+    if device.type == "cuda" and not torch.cuda.is_available():
         raise DeviceError(
-            "learner.device is 'cuda' but torch sees no CUDA device "
-            f"(torch {torch.__version__}, built with CUDA: {torch.version.cuda}); use device: cpu"
+            f"--device {name}: torch sees no CUDA device here (torch {torch.__version__}, built "
+            f"with CUDA {torch.version.cuda}); use --device cpu"
         )
-    return torch.device(name)
+    return device
 
 
 def _seeds(seed: int) -> tuple[int, int, np.random.Generator]:
@@ -79,10 +87,11 @@ class MATD3:
         action_low: float | np.ndarray = -1.0,
         action_high: float | np.ndarray = 1.0,
         seed: int = 0,
+        device: str = "cpu",
     ) -> None:
         self.spec = spec
         self.n_agents, self.obs_dim, self.action_dim = n_agents, obs_dim, action_dim
-        self.device = resolve_device(spec.device)
+        self.device = resolve_device(device)
         self.n_twins = 2 if spec.twin_critics else 1
         self.policy_delay = int(spec.policy_delay)
         self.target_noise = float(spec.target_noise)
@@ -362,7 +371,23 @@ class MATD3:
         self.critic_steps = int(state["critic_steps"])
         self.actor_steps = int(state["actor_steps"])
         self.np_rng.bit_generator.state = copy.deepcopy(state["np_rng"])
-        self.smoothing_rng.set_state(state["smoothing_rng"])
+        self._set_smoothing_state(state["smoothing_rng"])
+
+    def _set_smoothing_state(self, saved: torch.Tensor) -> None:
+        """The target-smoothing generator's state; one saved on another kind of device (a CUDA
+        generator's state is not a CPU one's) seeds this device's generator from it instead."""
+        try:
+            self.smoothing_rng.set_state(saved)
+        except RuntimeError:
+            warnings.warn(
+                f"the checkpoint's target-smoothing generator belongs to another kind of device; "
+                f"the run continues on {self.device} with one seeded from it (its numbers are "
+                "not an uninterrupted run's)",
+                RuntimeWarning,
+                stacklevel=3,
+            )
+            seed = int.from_bytes(bytes(saved.to(torch.uint8).tolist())[:8], "little") >> 1
+            self.smoothing_rng.manual_seed(seed)
 
 
 MADDPG_SETTINGS = {"twin_critics": False, "policy_delay": 1, "target_noise": 0.0}

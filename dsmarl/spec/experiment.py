@@ -260,7 +260,8 @@ class ExperimentSpec(SpecModel):
 
     def numbers_only(self) -> ExperimentSpec:
         """This spec without what changes no number: its `name` (a label), its `logging` (when
-        checkpoints come, TensorBoard), where its plugin files lie (their content counts), and
+        checkpoints come, TensorBoard), a deprecated `learner.device` (the device is the run's),
+        where its plugin files lie (their content counts), and
         SAILR's settings where the shield is not SAILR's (a resolved spec records them for every
         kind)."""
         from dsmarl.spec.plugins import identity
@@ -270,6 +271,8 @@ class ExperimentSpec(SpecModel):
             "name": "-",
             "logging": LoggingSpec(),
             "plugins": [identity(plugin) for plugin in self.plugins],
+            # the device is the run's, not the experiment's (a run may move between machines)
+            "learner": self.learner.model_copy(update={"device": None}),
         }
         if self.shield.kind != "sailr":
             update["shield"] = self.shield.model_copy(update={"sailr": SailrSpec()})

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from typing import Annotated, Literal
 
 from pydantic import Field, PositiveInt, Strict, StrictInt, model_validator
@@ -88,7 +89,14 @@ class LearnerSpec(SpecModel):
             "1e-3); 0 disables it."
         ),
     )
-    device: Literal["cpu", "cuda"] = Field("cpu", description="Torch device of the learner.")
+    device: Literal["cpu", "cuda"] | None = Field(
+        None,
+        description=(
+            "Deprecated and ignored: the device is chosen when a run starts (`--device` on "
+            "train, eval, render and reproduce), and is no part of an experiment; a spec that "
+            "names one is read with a notice."
+        ),
+    )
 
     @model_validator(mode="after")
     def _fill_algorithm_defaults(self) -> LearnerSpec:
@@ -115,12 +123,16 @@ class LearnerSpec(SpecModel):
         return self
 
     @model_validator(mode="after")
-    def _device_exists(self) -> LearnerSpec:
-        if self.device == "cuda":
-            import torch  # only when asked for: the spec layer does not need torch otherwise
-
-            if not torch.cuda.is_available():
-                raise located(
-                    ("device",), "device 'cuda' is not available on this machine; use 'cpu'"
-                )
+    def _device_is_chosen_at_run_time(self) -> LearnerSpec:
+        if self.device is not None:
+            warnings.warn(
+                f"learner.device ({self.device}) is read and ignored: the device is chosen when "
+                "a run starts (--device, cpu by default)",
+                SpecDeprecationWarning,
+                stacklevel=2,
+            )
         return self
+
+
+class SpecDeprecationWarning(UserWarning):
+    """A spec field that is read but no longer used (shown once per process)."""

@@ -31,13 +31,17 @@ class RunFailed(RuntimeError):
 
 class Attempt:
     def __init__(
-        self, trainer: Trainer, run: RunDir, spec_text: str, threads: int, plugins: dict[str, str]
+        self,
+        trainer: Trainer,
+        run: RunDir,
+        spec_text: str,
+        threads: int,
+        plugins: dict[str, str],
+        device: str = "cpu",
     ) -> None:
         self.trainer, self.run, self.spec = trainer, run, trainer.spec
         existing = run.manifest()
-        self.manifest = existing or new_manifest(
-            spec_text, self.spec.seed, threads, self.spec.learner.device
-        )
+        self.manifest = existing or new_manifest(spec_text, self.spec.seed, threads, device)
         self.wall_before = float(self.manifest.get("wall_time_s", 0.0))
         self.started = time.perf_counter()
         self.last_checkpoint = self.started
@@ -47,6 +51,7 @@ class Attempt:
         self.manifest["attempts"].append({
             "started": now(), "from_episode": trainer.counters.episodes, "threads": used,
             "git_commit": git_commit(), "dsmarl": __version__, "machine": machine(),
+            "device": device,
         })  # fmt: skip
         run.write_manifest(self.manifest)
 

@@ -99,7 +99,9 @@ def read_tensor_file(path: Path, what: str) -> Any:
     """
     try:
         with torch.serialization.safe_globals(_NUMPY_ARRAY_GLOBALS):
-            return from_tensors(torch.load(path, weights_only=True))
+            # Onto the CPU first, whatever device wrote it: a run trained on a GPU reads on a
+            # machine without one, and load_state_dict moves each tensor to its network's device.
+            return from_tensors(torch.load(path, weights_only=True, map_location="cpu"))
     except pickle.UnpicklingError:
         try:
             unsafe = torch.serialization.get_unsafe_globals_in_checkpoint(path)

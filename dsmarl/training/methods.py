@@ -331,14 +331,16 @@ def check_spec(path: str | Path) -> ExperimentSpec:
     return spec
 
 
-def build_learner(spec: ExperimentSpec, env: Any, method: PlainMethod) -> MATD3:
-    """MADDPG or MATD3 (spec.learner's settings) for a vectorised environment `env`
-    (dsmarl.envs.make_vec_env): its agents, observation size and force bounds."""
+def build_learner(
+    spec: ExperimentSpec, env: Any, method: PlainMethod, device: str = "cpu"
+) -> MATD3:
+    """MADDPG or MATD3 (spec.learner's settings) on `device` for a vectorised environment
+    `env` (dsmarl.envs.make_vec_env): its agents, observation size and force bounds."""
     from dsmarl.learners import learner_class
 
     return learner_class(spec.learner)(
         spec.learner, env.n_agents, env.obs_dim, action_dim=2,
-        action_low=env.action_low, action_high=env.action_high, seed=spec.seed,
+        action_low=env.action_low, action_high=env.action_high, seed=spec.seed, device=device,
     )  # fmt: skip
 
 

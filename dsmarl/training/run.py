@@ -83,8 +83,10 @@ def train(
     resume: bool = False,
     threads: int | None = None,
     reporter: Reporter | None = None,
+    device: str = "cpu",
 ) -> dict[str, Any]:
-    """Train `spec` into `run_dir`; return eval.json's content. Raises RunInputError, RunFailed.
+    """Train `spec` into `run_dir` on the torch `device`; return eval.json's content. Raises
+    RunInputError, RunFailed.
 
     Everything that can be checked is checked before the run directory is created, so a start
     that fails on bad input leaves nothing behind that would block a corrected retry.
@@ -98,6 +100,7 @@ def train(
     spec_text = dump_spec(stored)
     if threads is not None and threads < 1:
         raise RunInputError(f"--threads must be >= 1, got {threads}")
+    check_device(device)
     resuming = _existing_run(run, spec, copies, resume)
     if resuming and run.manifest() is not None:
         threads = _resume_threads(threads, run.manifest())
@@ -115,17 +118,17 @@ def train(
         if resuming and run.status() == "finished":
             return run.evaluation()
         return _train_locked(
-            spec, spec_text, copies, run, resuming, threads, reporter or Reporter()
+            spec, spec_text, copies, run, resuming, threads, reporter or Reporter(), device
         )
     finally:
         lock.release()
 
 
 def _train_locked(
-    spec, spec_text, copies, run: RunDir, resuming, threads, reporter
+    spec, spec_text, copies, run: RunDir, resuming, threads, reporter, device
 ) -> dict[str, Any]:
     thread_count = set_threads(threads, spec)
-    trainer = Trainer(spec)
+    trainer = Trainer(spec, device)
     if resuming:
         _warn_other_machine(run.manifest() or {})
         try:
@@ -143,7 +146,18 @@ def _train_locked(
         run.write_spec(spec_text)
     run.checkpoints.directory.mkdir(exist_ok=True)
     plugins = {copy.entry: copy.sha256 for copy in copies}
-    return Attempt(trainer, run, spec_text, thread_count, plugins).run_to_the_end(reporter)
+    attempt = Attempt(trainer, run, spec_text, thread_count, plugins, device)
+    return attempt.run_to_the_end(reporter)
+
+
+def check_device(device: str) -> None:
+    """RunInputError (exit 2) unless torch can use `device` here."""
+    from dsmarl.learners import DeviceError, resolve_device
+
+    try:
+        resolve_device(device)
+    except DeviceError as error:
+        raise RunInputError(str(error)) from None
 
 
 def _existing_run(run: RunDir, spec: ExperimentSpec, copies, resume: bool) -> bool:

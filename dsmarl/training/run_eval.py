@@ -18,18 +18,21 @@ from dsmarl.spec import EnvSpec, ExperimentSpec, ShieldSpec
 from dsmarl.training.checkpoints import read_tensor_file
 from dsmarl.training.greedy_evaluation import evaluate, evaluation_seed
 from dsmarl.training.methods import DynamicShieldMethod, PlainMethod, build_learner, build_method
-from dsmarl.training.run import RunInputError, read_run_spec
+from dsmarl.training.run import RunInputError, check_device, read_run_spec
 from dsmarl.training.run_dir import RunDir
 
 
-def load_policy(run_dir: str | Path):
-    """The run's spec, its trained learner and its final thresholds {category: value}."""
-    spec, learner, _, thresholds = _load(run_dir)
+def load_policy(run_dir: str | Path, device: str = "cpu"):
+    """The run's spec, its trained learner (on `device`) and its final thresholds {category:
+    value}."""
+    spec, learner, _, thresholds = _load(run_dir, device)
     return spec, learner, thresholds
 
 
-def _load(run_dir: str | Path):
-    """(spec, learner, its method bound to it, final thresholds) of a finished run."""
+def _load(run_dir: str | Path, device: str = "cpu"):
+    """(spec, learner on `device`, its method bound to it, final thresholds) of a finished run,
+    whichever device trained it."""
+    check_device(device)
     run = RunDir(run_dir)
     spec = read_run_spec(run_dir)
     path = run.policy_file
@@ -40,7 +43,7 @@ def _load(run_dir: str | Path):
     saved = read_tensor_file(path, "trained policy")
     env = make_vec_env(spec.env, seed=0, num_envs=1)
     method = build_method(spec)
-    learner = build_learner(spec, env, method)
+    learner = build_learner(spec, env, method, device)
     learner.load_state_dict(saved["learner"])
     method.bind(learner)
     method.load_policy_state(_method_state(saved))
@@ -120,20 +123,22 @@ def evaluate_run(
     final_thresholds: str | None = None,
     conservative_windows: int | None = None,
     precision_steps: int = 0,
+    device: str = "cpu",
 ) -> dict[str, Any]:
-    """Evaluate a run's policy: its own shield (default), none, another run's, or at thresholds.
+    """Evaluate a run's policy (on the torch `device`): its own shield (default), none, another
+    run's, or at thresholds.
 
     final_thresholds 'last' or 'conservative' (design §12) re-chooses the thresholds of the own
     or --shield-from shield from that run's threshold history, without training again;
     precision_steps k > 0 adds the dynamic shield's precision per category (greedy_evaluation).
     """
     _check_options(episodes, no_shield, shield_from, thresholds, final_thresholds)
-    spec, learner, method, own_thresholds = _load(run_dir)
+    spec, learner, method, own_thresholds = _load(run_dir, device)
     episodes = episodes or spec.evaluation.episodes
     if no_shield:
         action_filter, th, shield = method.without_shield(), np.zeros(0), "none"
     elif shield_from is not None:
-        other_spec, _, other_method, other_thresholds = _load(shield_from)
+        other_spec, _, other_method, other_thresholds = _load(shield_from, device)
         if not other_method.dynamic:
             raise RunInputError(
                 f"--shield-from {shield_from}: that run has no dynamic shield (kind {other_method.kind})"
@@ -221,9 +226,11 @@ class ShieldedPolicy:
         return self._overridden
 
 
-def shielded_policy(run_dir: str | Path, shield: bool = True) -> tuple[Any, ShieldedPolicy]:
+def shielded_policy(
+    run_dir: str | Path, shield: bool = True, device: str = "cpu"
+) -> tuple[Any, ShieldedPolicy]:
     """(spec, policy): a run's greedy policy under its own final shield (or none)."""
-    spec, learner, method, thresholds = _load(run_dir)
+    spec, learner, method, thresholds = _load(run_dir, device)
     action_filter = method if shield else method.without_shield()
     return spec, ShieldedPolicy(learner, action_filter, _own_thresholds(spec, method, thresholds))
 
@@ -236,6 +243,7 @@ def render_run(
     episodes: int = 1,
     seed: int = 0,
     shield: bool = True,
+    device: str = "cpu",
 ) -> Path:
     """`dsmarl render`: a GIF of a run's trained policy, or of a built-in policy (no run)."""
     from dsmarl.envs.flocking import render_gif
@@ -243,7 +251,7 @@ def render_run(
     if run_dir is not None:
         if policy is not None:
             raise RunInputError("--policy picks a built-in policy; a run directory brings its own")
-        spec, act = shielded_policy(run_dir, shield=shield)
+        spec, act = shielded_policy(run_dir, shield=shield, device=device)
         if spec.env.kind != "flocking":
             from dsmarl.envs.pettingzoo_render import render_pettingzoo_gif
 

@@ -46,11 +46,11 @@ class Counters:
 
 
 class Trainer:
-    def __init__(self, spec: ExperimentSpec) -> None:
+    def __init__(self, spec: ExperimentSpec, device: str = "cpu") -> None:
         self.spec = spec
         self.env = make_vec_env(spec.env, seed=spec.seed)
         self.method = build_method(spec)
-        self.learner = build_learner(spec, self.env, self.method)
+        self.learner = build_learner(spec, self.env, self.method, device)
         self.method.bind(self.learner)
         self.controller = self.method.threshold_controller()
         self.buffer = ReplayBuffer(

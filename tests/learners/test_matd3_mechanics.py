@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 import torch
 from learner_batches import make_batch, one_thread  # noqa: F401  (autouse fixture)
-from pydantic import ValidationError
 
 from dsmarl.learners import MATD3, DeviceError, NonFiniteError
 from dsmarl.spec.learner import LearnerSpec
@@ -181,12 +180,16 @@ def test_non_finite_parameter_raises():
 
 
 @pytest.mark.skipif(torch.cuda.is_available(), reason="checks the error on a machine without CUDA")
-@pytest.mark.skipif(torch.cuda.is_available(), reason="this machine has CUDA")
 def test_cuda_without_a_device_is_a_clear_error():
-    # The spec refuses it, naming the field, before anything is built.
-    with pytest.raises(ValidationError, match="device 'cuda' is not available"):
-        LearnerSpec(device="cuda")
-    # A learner handed such a spec anyway (model_construct skips validation) still refuses.
-    with pytest.raises(DeviceError, match="cuda"):
-        MATD3(LearnerSpec.model_construct(**{**LearnerSpec().model_dump(), "device": "cuda",
-              "hidden_sizes": (16, 16)}), n_agents=3, obs_dim=5, seed=0)  # fmt: skip
+    with pytest.raises(DeviceError, match="--device cuda: torch sees no CUDA device"):
+        MATD3(LearnerSpec(hidden_sizes=(16, 16)), n_agents=3, obs_dim=5, seed=0, device="cuda")
+    with pytest.raises(DeviceError, match="expected cpu, cuda or cuda:N"):
+        MATD3(LearnerSpec(hidden_sizes=(16, 16)), n_agents=3, obs_dim=5, seed=0, device="tpu")
+
+
+def test_a_spec_naming_a_device_is_read_with_a_notice_and_names_no_experiment():
+    from dsmarl.spec.learner import SpecDeprecationWarning
+
+    with pytest.warns(SpecDeprecationWarning, match="learner.device"):
+        named = LearnerSpec(device="cuda")
+    assert named.device == "cuda" and LearnerSpec().device is None
