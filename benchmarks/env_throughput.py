@@ -89,7 +89,7 @@ def bench_dsmarl(b: int, seconds: float) -> float:
     env = VecFlockingEnv(b, seed=0, n_obstacles=5)
     rng = np.random.default_rng(0)
     pool = [rng.uniform(-1.0, 1.0, (b, env.n_agents, 2)) for _ in range(8)]
-    return timed(lambda i: env.step(pool[i % 8]), seconds) * b
+    return timed(lambda i: env.recycle(env.step(pool[i % 8])), seconds) * b
 
 
 def bench_vmas(b: int, seconds: float) -> float:
@@ -104,7 +104,7 @@ def bench_vmas(b: int, seconds: float) -> float:
     gen = torch.Generator().manual_seed(0)
     pool = [[torch.rand(b, 2, generator=gen) * 2 - 1 for _ in env.agents] for _ in range(8)]
     with torch.no_grad():
-        return timed(lambda i: env.step(pool[i % 8]), seconds) * b
+        return timed(lambda i: env.recycle(env.step(pool[i % 8])), seconds) * b
 
 
 def main() -> None:

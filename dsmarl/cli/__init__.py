@@ -322,19 +322,35 @@ def plot(
         "runs"
     ),
     out: Annotated[Path, typer.Option(help="Where the figures go.")] = Path("figures"),
+    aggregate: Annotated[
+        Path | None,
+        typer.Option(
+            help="A report directory: rliable's IQM and probability of improvement of its rows (needs rliable)."
+        ),
+    ] = None,
+    metric: Annotated[
+        str, typer.Option(help="With --aggregate: a metric of marl_eval.json.")
+    ] = "success_rate",
 ) -> None:
     """Draw training curves (success and unsafety rates, thresholds, shield rates), PNG and PDF."""
     from dsmarl.experiments.plots import plot_runs
     from dsmarl.experiments.recipe_outputs import recipe_figures
 
-    if recipe is not None and run_dirs:
-        raise fail("give run directories or --recipe NAME, not both")
-    if recipe is not None:
+    if sum(x is not None and x != [] for x in (run_dirs, recipe, aggregate)) > 1:
+        raise fail("give run directories, --recipe NAME or --aggregate REPORT_DIR, one of them")
+    if aggregate is not None:
+        from dsmarl.experiments.aggregate_plot import plot_aggregates
+
+        try:
+            written = plot_aggregates(aggregate, metric, out)
+        except ImportError:
+            raise fail("--aggregate needs rliable: pip install -e '.[analysis]'") from None
+    elif recipe is not None:
         written = recipe_figures(recipe, budget, runs_root, out)
     elif run_dirs:
         written = plot_runs(run_dirs, out)
     else:
-        raise fail("give run directories or --recipe NAME")
+        raise fail("give run directories, --recipe NAME or --aggregate REPORT_DIR")
     for path in written:
         console.print(escape(str(path)), highlight=False)
 

@@ -209,6 +209,9 @@ class VecParallelEnv:
                 "observations: the environment's steps depend on more than its seed and actions"
             )
 
+    def recycle(self, result: StepResult) -> None:
+        """A step's result given back; its arrays are fresh every step, so nothing to keep."""
+
     def close(self) -> None:
         for env in self.envs:
             env.close()

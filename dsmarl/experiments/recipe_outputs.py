@@ -11,6 +11,7 @@ from rich.console import Console
 from dsmarl.common.files import relative_path
 from dsmarl.experiments.budget_dir import LOG_NAME, BudgetDir
 from dsmarl.experiments.derived_evaluations import execution_shield_results, precision_results
+from dsmarl.experiments.marl_eval import write_marl_eval
 from dsmarl.experiments.recipe import RecipeSpec, find_recipe, load_recipe
 from dsmarl.experiments.report import collect, render_report, write_report
 from dsmarl.experiments.report_model import Report
@@ -60,6 +61,7 @@ def _write_report(
     report = collect(recipe, runs, extra, budget=budget, seeds=seeds, precision=precision)
     report.notes += wall_time_note(budget_dir, recipe.name)
     write_report(report, report_dir)
+    write_marl_eval(report, report_dir)  # the same runs for marl-eval and rliable
     return report
 
 

@@ -56,6 +56,7 @@ def evaluate(
     quota = np.full(slots, episodes // slots) + (np.arange(slots) < episodes % slots)
     env = make_vec_env(env_spec, seed=seed, num_envs=slots)
     observations = env.reset()
+    acted_on = None  # the result whose observations the next step acts on
     done_count = np.zeros(slots, dtype=np.int64)
     returns = np.zeros(slots)
     outcomes: dict[str, list[np.ndarray]] = {k: [] for k in OUTCOMES}
@@ -78,7 +79,9 @@ def evaluate(
                 outcomes[name].append(np.asarray(source)[counted].copy())
             done_count += counted
         returns[result.done] = 0.0
-        observations = result.observations
+        if acted_on is not None:
+            env.recycle(acted_on)
+        acted_on, observations = result, result.observations
     e = {name: np.concatenate(parts) for name, parts in outcomes.items()}
     rates: dict[str, Any] = {
         "episodes": int(episodes),

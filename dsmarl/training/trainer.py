@@ -65,6 +65,7 @@ class Trainer:
         self.timeline = spec.timeline
         self.total_episodes = self.timeline.total_episodes
         self.observations = self.env.reset()
+        self._acted_on = None  # the step result whose observations the next step acts on
         self.episode_return = np.zeros(self.env.num_envs)
 
     # -- schedule ---------------------------------------------------------------------------
@@ -100,7 +101,11 @@ class Trainer:
         self.observations = result.observations
         self._learn()
         self.windows.add_steps(filtered.overridden.size, int(filtered.overridden.sum()))
-        return self._finish_episodes(result)
+        rows = self._finish_episodes(result)
+        if self._acted_on is not None:  # its arrays are read: the environment may reuse them
+            self.env.recycle(self._acted_on)
+        self._acted_on = result
+        return rows
 
     def _learn(self) -> None:
         learner_spec = self.spec.learner
@@ -268,5 +273,6 @@ class Trainer:
         self.rng.bit_generator.state = state["rng"]
         torch.set_rng_state(state["torch_rng"])
         self.observations = np.asarray(state["observations"]).copy()
+        self._acted_on = None
         self.episode_return = np.asarray(state["episode_return"]).copy()
         self.method.load_state_dict(state.get("method"))

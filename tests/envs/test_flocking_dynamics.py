@@ -253,20 +253,21 @@ def test_parallel_kernel_matches_serial():
 
 
 def test_results_a_caller_holds_are_never_overwritten():
-    # step() reuses output buffers only when nothing outside the env refers to them.
+    # step() reuses output arrays only once their result has been recycled.
     env = VecFlockingEnv(4, seed=0)
     rng = np.random.default_rng(1)
     held = []
     for _ in range(12):
         r = env.step(rng.uniform(-1, 1, (4, 3, 2)))
-        held.append((r.observations, r.observations.copy(), r.done, r.done.copy()))
+        held.append((r, r.observations.copy(), r.done.copy()))
         del r
-        if len(held) > 6:
-            held.pop(0)  # released results may be reused
-        for obs, obs_copy, done, done_copy in held:
-            np.testing.assert_array_equal(obs, obs_copy)
-            np.testing.assert_array_equal(done, done_copy)
-    pooled = {id(buffers[0]) for buffers in env._pool}
-    held.clear()
-    ids = {id(env.step(np.zeros((4, 3, 2))).observations) for _ in range(5)}
-    assert len(ids) == 1 and ids <= pooled  # a dropped result's buffers are recycled
+        for result, obs_copy, done_copy in held:
+            np.testing.assert_array_equal(result.observations, obs_copy)
+            np.testing.assert_array_equal(result.done, done_copy)
+    first = env.step(np.zeros((4, 3, 2)))
+    env.recycle(first)
+    again = env.step(np.zeros((4, 3, 2)))
+    assert again.observations is first.observations  # a recycled result's arrays come back
+    assert env.step(np.zeros((4, 3, 2))).observations is not again.observations  # again's held
+    env.recycle(VecFlockingEnv(8, seed=0).step(np.zeros((8, 3, 2))))  # another shape: ignored
+    assert env.step(np.zeros((4, 3, 2))).observations.shape == (4, 3, 15)

@@ -1,7 +1,7 @@
 """Every committed report (Table I and the open choices at the paper's and the quick budget, MPE's
 simple_spread at its published budget) says what its runs say: each cell's values are its runs' eval.json numbers, each interval the Student
 t-interval of those values, each verdict the rule of design §11 recomputed here with scipy alone,
-and `dsmarl report` writes report.md, .csv and .json again byte for byte."""
+and `dsmarl report` writes report.md, .csv and .json (and marl_eval.json) again byte for byte."""
 
 from __future__ import annotations
 
@@ -15,6 +15,7 @@ import pytest
 from rich.console import Console
 from scipy import stats
 
+from dsmarl.experiments import marl_eval as marl_eval_module
 from dsmarl.experiments import recipe_outputs
 from dsmarl.experiments import report as report_module
 
@@ -122,10 +123,9 @@ def test_dsmarl_report_writes_the_committed_report_again_byte_for_byte(
 ):
     written: dict[str, str] = {}
     # What `dsmarl report` would write, kept here instead of written over the committed files.
-    monkeypatch.setattr(
-        report_module, "atomic_write_text", lambda p, t: written.update({p.name: t})
-    )
+    for module in (report_module, marl_eval_module):
+        monkeypatch.setattr(module, "atomic_write_text", lambda p, t: written.update({p.name: t}))
     recipe_outputs.report_again(report_dir, Console(file=io.StringIO()))
-    assert sorted(written) == ["report.csv", "report.json", "report.md"]
+    assert sorted(written) == ["marl_eval.json", "report.csv", "report.json", "report.md"]
     for name, text in written.items():
         assert text == (report_dir / name).read_text(), name

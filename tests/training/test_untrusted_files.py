@@ -50,8 +50,12 @@ def test_a_policy_carrying_a_pickled_callable_is_refused_and_never_runs(
     result = CliRunner().invoke(app, ["eval", str(copied_run), "--episodes", "2"])
     assert result.exit_code == 2, result.output
     message = " ".join(result.output.split())
+    # The callable's pickled name is the Python version's (io.open, builtins.open): the one the
+    # file holds, as torch reads it.
+    [name] = torch.serialization.get_unsafe_globals_in_checkpoint(RunDir(copied_run).policy_file)
+    assert name.endswith(".open")
     assert (
-        f"{RunDir(copied_run).policy_file} is refused: reading it would unpickle io.open" in message
+        f"{RunDir(copied_run).policy_file} is refused: reading it would unpickle {name}" in message
     )
     assert not marker.exists()
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import sys
 from typing import Any
 
 import numba
@@ -20,13 +19,11 @@ PARALLEL_MIN_ENVS = 256
 # Environments per parallel work item: big enough to amortise the call, small enough to balance.
 CHUNK = 64
 
-# Output buffer sets kept for reuse. Fresh arrays each step cost ~700 page faults per step at
-# B = 4096 (half the step's time, measured); a set is reused only once nothing outside the pool
-# refers to any of its arrays (CPython refcounts), so results a caller still holds never change.
+# Output arrays handed back with `recycle(result)`, kept for reuse: fresh arrays each step cost
+# ~700 page faults per step at B = 4096 (half the step's time, measured). Ownership is explicit:
+# a result's arrays are the caller's until it recycles them, so a result a caller keeps never
+# changes, and a caller that never recycles simply gets fresh arrays.
 _POOL_SIZE = 4
-# References to a pooled array while the pool checks it: the pool's tuple, the loop variable and
-# getrefcount's own argument.
-_FREE_REFS = 3
 
 _STATE_KEYS = (
     "positions",
@@ -86,7 +83,7 @@ class VecFlockingEnv:
         self._rng = stream_states(seed, 0, b)
         self._no_terminate = np.zeros(b, dtype=np.bool_)
         self._all = np.ones(b, dtype=np.bool_)
-        self._pool: list[tuple[np.ndarray, ...]] = []
+        self._pool: list[tuple[np.ndarray, ...]] = []  # recycled output sets
         self._state_arrays = (
             self._pos,
             self._vel,
@@ -167,21 +164,37 @@ class VecFlockingEnv:
         )
 
     def _buffers(self) -> tuple[np.ndarray, ...]:
-        """Output arrays for one step: a pooled set nobody else holds, or a fresh one."""
-        for buffers in self._pool:
-            if all(sys.getrefcount(a) <= _FREE_REFS for a in buffers):
-                return buffers
+        """Output arrays for one step: a recycled set, or a fresh one."""
+        if self._pool:
+            return self._pool.pop()
+        return self._buffers_like()
+
+    def _buffers_like(self) -> tuple[np.ndarray, ...]:
+        return tuple(np.empty(shape, dtype=dtype) for shape, dtype in self._output_layout())
+
+    def _output_layout(self) -> tuple[tuple[tuple[int, ...], type], ...]:
         b, n, d = self.num_envs, self.n_agents, self.obs_dim
-        buffers = (
-            np.empty((b, n, d)),
-            np.empty((b, n, d)),
-            np.empty((b, n)),
-            np.empty((K.N_FLAGS + 2 * n, b), dtype=np.bool_),
-            np.empty(b, dtype=np.int64),
+        return (
+            ((b, n, d), np.float64),
+            ((b, n, d), np.float64),
+            ((b, n), np.float64),
+            ((K.N_FLAGS + 2 * n, b), np.bool_),
+            ((b,), np.int64),
         )
-        if len(self._pool) < _POOL_SIZE:
+
+    def recycle(self, result: StepResult) -> None:
+        """Give a step's result back: its arrays (and every view of them) may be overwritten by
+        a later step. A caller that never recycles gets fresh arrays every step."""
+        flags = result.done.base  # the flag rows are views of one array
+        buffers = (
+            result.observations, result.final_observations, result.rewards, flags,
+            result.episode_length,
+        )  # fmt: skip
+        if len(self._pool) < _POOL_SIZE and all(
+            a is not None and a.base is None and a.shape == shape and a.dtype == dtype
+            for a, (shape, dtype) in zip(buffers, self._output_layout(), strict=True)
+        ):
             self._pool.append(buffers)
-        return buffers
 
     # ------------------------------------------------------------------------ checkpointing
     def get_state(self) -> dict[str, np.ndarray]:

@@ -331,6 +331,9 @@ class VecSpreadEnv:
         self._happened[:] = np.asarray(state["happened"], dtype=bool)
         self._obs[:] = state["observations"]
 
+    def recycle(self, result: StepResult) -> None:
+        """A step's result given back; its arrays are fresh every step, so nothing to keep."""
+
     def close(self) -> None:
         pass
 
