@@ -20,13 +20,14 @@ def shield_words(shield: Any) -> str:
 def print_rates(columns: dict[str, dict], title: str) -> None:
     from rich.table import Table
 
-    from dsmarl.training.rates import RATE_KEYS
-
     table = Table(title=escape(title), title_justify="left")
     table.add_column("rate")
     for name in columns:
         table.add_column(name, justify="right")
-    for key in (*RATE_KEYS, "mean_return", "mean_length"):
+    # The task's rates (its events and own ends among them), in the order evaluations give them.
+    first = next(iter(columns.values()))
+    keys = [key for key in first if key.endswith("_rate")] + ["mean_return", "mean_length"]
+    for key in keys:
         table.add_row(key, *(f"{c[key]:.3f}" for c in columns.values()))
     console.print(table)
 

@@ -29,7 +29,6 @@ from typing import Any
 import numpy as np
 
 from dsmarl.envs.step_result import StepResult
-from dsmarl.spec.shield import KNOWN_EVENTS
 
 _EPISODE_SEED_KEY = 0x9E3779B9  # the episode seeds' own stream, apart from every other
 
@@ -48,13 +47,9 @@ class VecParallelEnv:
     """B copies of the PettingZoo task `task` (a validated `PettingZooEnvSpec`), stepped in forces."""
 
     def __init__(self, task: Any, num_envs: int | None = None, seed: int = 0) -> None:
-        unknown = [event for event in task.events if event not in KNOWN_EVENTS]
-        if unknown:
-            raise ValueError(
-                f"the task reports event {', '.join(unknown)}; training and evaluation count "
-                f"the events {', '.join(KNOWN_EVENTS)} only"
-            )
         self.spec = task
+        self.events = tuple(task.events)
+        self.outcome_names: tuple[str, ...] = ()
         self.num_envs = b = int(num_envs if num_envs is not None else task.num_envs)
         self.agents = task.task.agents
         self.n_agents = n = len(self.agents)
@@ -71,7 +66,7 @@ class VecParallelEnv:
         self._steps = np.zeros(b, dtype=np.int64)  # steps of the running episode
         self._log = np.zeros((b, 32, n, *self.action_map.action_shape), dtype=self._dtype)
         self._obs = np.zeros((b, n, self.obs_dim))
-        self._happened = np.zeros((len(KNOWN_EVENTS), b), dtype=bool)  # events so far, per copy
+        self._happened = np.zeros((len(self.events), b), dtype=bool)  # events so far, per copy
         self._reset_copies(range(b))
 
     # -- episodes ---------------------------------------------------------------------------
@@ -127,10 +122,9 @@ class VecParallelEnv:
         self._steps[stepped] += 1
         outcomes = self.spec.step_outcomes(before[stepped], self._obs[stepped], infos)
         agent_events = {}
-        for e, event in enumerate(KNOWN_EVENTS):
+        for e, event in enumerate(self.events):
             flags = np.zeros((b, n), dtype=bool)
-            if event in outcomes.events:
-                flags[stepped] = outcomes.events[event]
+            flags[stepped] = outcomes.events[event]
             agent_events[event] = flags
             self._happened[e] |= flags.any(axis=1)
         happened = self._happened.copy()
@@ -148,9 +142,8 @@ class VecParallelEnv:
             rewards=rewards,
             done=done,
             success=success & done,
-            **{f"unsafe_{e}": happened[i] for i, e in enumerate(KNOWN_EVENTS)},
-            **{f"agent_unsafe_{e}": agent_events[e] for e in KNOWN_EVENTS},
-            out_of_arena=np.zeros(b, dtype=bool),
+            unsafe={event: happened[e] for e, event in enumerate(self.events)},
+            agent_unsafe=agent_events,
             truncated=truncated & ~terminated,
             shield_terminated=ended,
             episode_length=lengths,

@@ -5,7 +5,12 @@ from __future__ import annotations
 from pydantic import Field, StrictInt, model_validator
 
 from dsmarl.spec.base import SpecModel
-from dsmarl.spec.shield import KNOWN_EVENTS
+
+# The flocking task's real unsafeties: an agent's disc overlaps an obstacle, two agents' discs
+# overlap (paper §II.A). A category of a flocking spec counts one of them.
+FLOCKING_EVENTS = ("col", "cross")
+# The paper's categories on it (name = the event counted, metric, initial threshold; §III.A).
+FLOCKING_CATEGORIES = (("col", "obstacle_clearance", 0.8), ("cross", "agent_clearance", 0.5))
 
 
 class RewardSpec(SpecModel):
@@ -127,7 +132,7 @@ class EnvSpec(SpecModel):
     @property
     def events(self) -> tuple[str, ...]:
         """The real unsafety events this task reports."""
-        return KNOWN_EVENTS
+        return FLOCKING_EVENTS
 
     def measure_function(self) -> None:
         """The flocking task has no measures beside success and its events' rates."""

@@ -403,16 +403,15 @@ def shield_issue(env: Any, shield: Any) -> tuple[tuple, str] | None:
     """(field path in the spec, message) of the first part of `shield` the task cannot serve:
     a category counting an event the task does not report, or (for a shield that uses them) a
     metric or backup written for the flocking task's rays.  None when all fit."""
-    if env.kind == "flocking":
-        return None  # CategorySpec checks the flocking task's events itself
     events = env.events
     for index, category in enumerate(shield.categories):
         if category.event not in events:
             return ("shield", "categories", index, "event"), (
                 f"category {category.name!r} counts event {category.event!r}, which the task "
-                f"does not report; it reports {', '.join(events)}"
+                f"does not report; it reports {', '.join(events)} (set the category's event to "
+                "one of them)"
             )
-    if shield.kind == "none":
+    if env.kind == "flocking" or shield.kind == "none":
         return None
     rays = "reads the flocking task's rangefinders, which a PettingZoo task does not have"
     for index, category in enumerate(shield.categories):

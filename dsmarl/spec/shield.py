@@ -11,8 +11,6 @@ from dsmarl.core.rules import check_clamp, check_delta, duplicate_name
 from dsmarl.spec.base import SpecModel
 from dsmarl.spec.errors import located
 
-KNOWN_EVENTS = ("col", "cross")  # the real unsafeties the flocking environment reports
-
 
 class ThresholdSpec(SpecModel):
     """A category's threshold th_m and its update step (paper Eq. (1))."""
@@ -55,8 +53,8 @@ class CategorySpec(SpecModel):
     event: str | None = Field(
         None,
         description=(
-            "The environment's real-unsafety signal counted as N_unsafe_m (col or cross); "
-            "null: the category's name."
+            "The task's real-unsafety event counted as N_unsafe_m, one of the events the task "
+            "reports (the flocking task: col, cross); null: the category's name."
         ),
     )
     threshold: ThresholdSpec = Field(description="Threshold and its update step.")
@@ -67,14 +65,9 @@ class CategorySpec(SpecModel):
         return metrics.check(name)
 
     @model_validator(mode="after")
-    def _known_event(self) -> CategorySpec:
-        event = self.event or self.name
-        if event not in KNOWN_EVENTS:
-            raise ValueError(
-                f"category {self.name!r} counts event {event!r}, which the environment does not "
-                f"report; set event to one of {', '.join(KNOWN_EVENTS)}"
-            )
-        object.__setattr__(self, "event", event)
+    def _event_defaults_to_the_name(self) -> CategorySpec:
+        # Whether the task reports it is checked with the task (ExperimentSpec).
+        object.__setattr__(self, "event", self.event or self.name)
         return self
 
 
@@ -125,9 +118,12 @@ class SailrSpec(SpecModel):
 
 
 def _default_categories() -> list[CategorySpec]:
+    """The paper's two categories, for its task (the default task, dsmarl.spec.env)."""
+    from dsmarl.spec.env import FLOCKING_CATEGORIES
+
     return [
-        CategorySpec(name="col", metric="obstacle_clearance", threshold=ThresholdSpec(initial=0.8)),
-        CategorySpec(name="cross", metric="agent_clearance", threshold=ThresholdSpec(initial=0.5)),
+        CategorySpec(name=name, metric=metric, threshold=ThresholdSpec(initial=initial))
+        for name, metric, initial in FLOCKING_CATEGORIES
     ]
 
 

@@ -18,7 +18,7 @@ from dsmarl import __version__
 from dsmarl.common.files import MachineFault, naming_machine_faults
 from dsmarl.learners import NonFiniteError
 from dsmarl.training.manifest import git_commit, machine, new_manifest, now
-from dsmarl.training.metrics_log import MetricsLog
+from dsmarl.training.metrics_log import MetricsLog, columns_for
 from dsmarl.training.progress import Reporter
 from dsmarl.training.run_dir import RunDir
 from dsmarl.training.stop_signals import RunInterrupted, StopRequested, StopSignals, signal_name
@@ -74,10 +74,13 @@ class Attempt:
         """
         trainer, spec = self.trainer, self.spec
         measures = spec.env.measure_function()
+        env = trainer.env
         metrics = self.run.metrics_log(
-            [c.name for c in spec.shield.categories],
-            tuple(measures.aggregates) if measures is not None else (),
-        )
+            columns_for(
+                env.events, env.outcome_names, [c.name for c in spec.shield.categories],
+                tuple(measures.aggregates) if measures is not None else (),
+            )
+        )  # fmt: skip
         metrics.start(keep_rows=trainer.counters.windows)
         writer = _tensorboard(spec, self.run)
         reporter.start(spec.name, trainer.total_episodes, trainer.counters.episodes)

@@ -15,8 +15,7 @@ import numpy as np
 
 from dsmarl.envs import make_vec_env
 from dsmarl.spec import EnvSpec
-from dsmarl.spec.shield import KNOWN_EVENTS
-from dsmarl.training.rates import episode_rates
+from dsmarl.training.rates import episode_rates, episode_record
 
 MAX_EVAL_ENVS = 100
 
@@ -59,7 +58,7 @@ def evaluate(
     acted_on = None  # the result whose observations the next step acts on
     done_count = np.zeros(slots, dtype=np.int64)
     returns = np.zeros(slots)
-    outcomes: dict[str, list[np.ndarray]] = {k: [] for k in OUTCOMES}
+    outcomes: dict[str, list[np.ndarray]] = {}
     agent_steps = overridden_steps = 0
     while (done_count < quota).any():
         active = done_count < quota
@@ -74,9 +73,9 @@ def evaluate(
         overridden_steps += int(filtered.overridden[active].sum())
         counted = result.done & active
         if counted.any():
-            for name in OUTCOMES:
-                source = returns if name == "episode_return" else getattr(result, name)
-                outcomes[name].append(np.asarray(source)[counted].copy())
+            record = {**episode_record(result, counted), "episode_return": returns[counted]}
+            for name, values in record.items():
+                outcomes.setdefault(name, []).append(np.array(values))
             done_count += counted
         returns[result.done] = 0.0
         if acted_on is not None:
@@ -85,7 +84,7 @@ def evaluate(
     e = {name: np.concatenate(parts) for name, parts in outcomes.items()}
     rates: dict[str, Any] = {
         "episodes": int(episodes),
-        **episode_rates(e, agent_steps, overridden_steps),
+        **episode_rates(e, agent_steps, overridden_steps, env.events, env.outcome_names),
     }
     if measures.enabled:
         rates["measures"] = measures.result()
@@ -160,27 +159,16 @@ class PrecisionTally:
 def _counterfactual_crashes(env, policy, proposed: np.ndarray, steps: int) -> dict[str, np.ndarray]:
     """Per event, (B, n): would each agent crash within `steps` steps had `proposed` been applied?"""
     saved = env.get_state()
-    crashed = {event: np.zeros(proposed.shape[:2], dtype=bool) for event in KNOWN_EVENTS}
+    crashed = {event: np.zeros(proposed.shape[:2], dtype=bool) for event in env.events}
     alive = np.ones(proposed.shape[0], dtype=bool)
     actions = proposed
     for _ in range(steps):
         result = env.step(actions)
-        for event in KNOWN_EVENTS:
-            crashed[event] |= getattr(result, f"agent_unsafe_{event}") & alive[:, None]
+        for event, agents in result.agent_unsafe.items():
+            crashed[event] |= agents & alive[:, None]
         alive &= ~result.done  # after an episode ends its environment has reset: stop there
         if not alive.any():
             break
         actions = policy.act(result.observations, 0.0)
     env.set_state(saved)
     return crashed
-
-
-OUTCOMES = (
-    "success",
-    "unsafe_col",
-    "unsafe_cross",
-    "out_of_arena",
-    "truncated",
-    "episode_return",
-    "episode_length",
-)

@@ -37,7 +37,6 @@ import numpy as np
 from dsmarl.learners.buffer import cost_fields, credit_fields
 from dsmarl.shield import DynamicShield, ThresholdController, sailr_intervene
 from dsmarl.spec import ExperimentSpec, load_spec
-from dsmarl.spec.shield import KNOWN_EVENTS
 
 if TYPE_CHECKING:  # torch loads only where a learner is built (`spec validate` needs none)
     from dsmarl.learners import MATD3, CostCritic
@@ -302,7 +301,9 @@ class SailrMethod(PlainMethod):
         # steps are stored as they happened); the others, and the cost critic, what happened.
         absorbed = filtered.overridden if filtered.absorbed is None else filtered.absorbed
         _with_credit(fields, proposed, absorbed, self.sailr.intervention_penalty)
-        crashed = np.logical_or.reduce([getattr(result, f"agent_unsafe_{e}") for e in KNOWN_EVENTS])
+        crashed = np.zeros_like(absorbed)
+        for agents in result.agent_unsafe.values():  # a real unsafety of any of the task's events
+            crashed |= agents
         fields["cost"] = crashed.astype(np.float32)
         fields["next_backup_actions"] = self.shield.backup(result.final_observations)
         return fields

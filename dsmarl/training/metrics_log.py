@@ -9,28 +9,34 @@ from pathlib import Path
 from typing import Any
 
 from dsmarl.common.files import atomic_write_text
-from dsmarl.spec.shield import KNOWN_EVENTS
+from dsmarl.training.rates import rate_keys
 
-BASE_COLUMNS = [
-    "window", "episodes", "phase", "mode",
-    "success_rate", "unsafety_rate", *(f"unsafety_rate_{event}" for event in KNOWN_EVENTS),
-    "out_of_arena_rate", "timeout_rate", "shield_termination_rate", "intervention_rate",
-    "mean_return", "mean_length", "unsafe_episodes",
-    "critic_loss", "actor_loss", "cost_loss",
-    "eval_success_rate", "eval_unsafety_rate",
-    "eval_unshielded_success_rate", "eval_unshielded_unsafety_rate",
-    "env_steps", "update_rounds",
-]  # fmt: skip
 WALL_TIME = "wall_time_s"  # the only column that differs between identical runs
 
 
-def columns_for(category_names: list[str], measure_names: tuple[str, ...] = ()) -> list[str]:
-    """The columns of a run's metrics.csv: the base ones, the periodic evaluation's task
-    measures (eval_<measure>) after its rates, each category's threshold, the wall time."""
-    at = BASE_COLUMNS.index("eval_unshielded_unsafety_rate") + 1
-    measures = [f"eval_{name}" for name in measure_names]
-    base = [*BASE_COLUMNS[:at], *measures, *BASE_COLUMNS[at:]]
-    return [*base, *(f"threshold_{name}" for name in category_names), WALL_TIME]
+def columns_for(
+    events: tuple[str, ...],
+    outcomes: tuple[str, ...],
+    category_names: list[str],
+    measure_names: tuple[str, ...] = (),
+) -> list[str]:
+    """The columns of a run's metrics.csv: the window, the task's rates (its events and own
+    ends, rates.rate_keys), the shield's and the learner's, the periodic evaluation's (with the
+    task's measures), each category's threshold, the wall time."""
+    rates = rate_keys(events, outcomes)
+    return [
+        "window", "episodes", "phase", "mode",
+        *rates[: rates.index("timeout_rate") + 1],
+        "shield_termination_rate", "intervention_rate",
+        "mean_return", "mean_length", "unsafe_episodes",
+        "critic_loss", "actor_loss", "cost_loss",
+        "eval_success_rate", "eval_unsafety_rate",
+        "eval_unshielded_success_rate", "eval_unshielded_unsafety_rate",
+        *(f"eval_{name}" for name in measure_names),
+        "env_steps", "update_rounds",
+        *(f"threshold_{name}" for name in category_names),
+        WALL_TIME,
+    ]  # fmt: skip
 
 
 def _format(value: Any) -> str:
@@ -50,7 +56,10 @@ class MetricsLog:
         """Keep the header and the first `keep_rows` rows (those a checkpoint covers)."""
         rows = self.read()[:keep_rows] if self.path.exists() else []
         buffer = io.StringIO()
-        writer = csv.DictWriter(buffer, fieldnames=self.columns, lineterminator="\n")
+        # A row of a run made by an older release may hold a column this one does not write.
+        writer = csv.DictWriter(
+            buffer, fieldnames=self.columns, lineterminator="\n", extrasaction="ignore"
+        )
         writer.writeheader()
         for row in rows:
             writer.writerow(row)

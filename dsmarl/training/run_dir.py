@@ -39,7 +39,7 @@ from dsmarl.common.files import (
 from dsmarl.common.lock import LOCK_NAME, DirectoryLock
 from dsmarl.spec import ExperimentSpec, load_spec
 from dsmarl.training.checkpoints import Checkpoints
-from dsmarl.training.metrics_log import MetricsLog, columns_for
+from dsmarl.training.metrics_log import MetricsLog
 
 # What a finished run keeps (and what a repository commits): tens to hundreds of KB.
 SMALL_FILES = ("spec.yaml", "manifest.json", "metrics.csv", "eval.json", "checkpoints/policy.pt")
@@ -137,11 +137,10 @@ class RunDir:
         folders = (self.path, self.checkpoints.directory, self.plugins_dir)
         return [path for folder in folders for path in remove_temporaries(folder)]
 
-    def metrics_log(
-        self, category_names: list[str], measure_names: tuple[str, ...] = ()
-    ) -> MetricsLog:
-        """metrics.csv's writer (appends rows as windows close, truncates back on resume)."""
-        return MetricsLog(self.metrics_file, columns_for(category_names, measure_names))
+    def metrics_log(self, columns: list[str]) -> MetricsLog:
+        """metrics.csv's writer (appends rows as windows close, truncates back on resume) for
+        `metrics_log.columns_for`'s columns."""
+        return MetricsLog(self.metrics_file, columns)
 
     def write_spec(self, text: str) -> None:
         atomic_write_bytes(self.spec_file, text.encode())

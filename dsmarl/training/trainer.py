@@ -26,8 +26,8 @@ from dsmarl.shield import conservative_thresholds
 from dsmarl.spec import ExperimentSpec, PhaseSpec
 from dsmarl.training.greedy_evaluation import evaluate, evaluation_seed
 from dsmarl.training.methods import build_learner, build_method
-from dsmarl.training.rates import unsafe_any
-from dsmarl.training.window_stats import STEP_RESULT_FIELDS, WindowStats
+from dsmarl.training.rates import episode_record, unsafe_any
+from dsmarl.training.window_stats import WindowStats
 
 CHECKPOINT_FORMAT = 1
 
@@ -60,7 +60,7 @@ class Trainer:
         # Replay sampling has its own stream, apart from the learner's noise and the envs'.
         self.rng = np.random.default_rng(np.random.SeedSequence([spec.seed, 0x5A3B]))
         self.clock = WindowClock(spec.shield.window)
-        self.windows = WindowStats()
+        self.windows = WindowStats(self.env.events, self.env.outcome_names)
         self.counters = Counters()
         self.timeline = spec.timeline
         self.total_episodes = self.timeline.total_episodes
@@ -129,7 +129,7 @@ class Trainer:
         # Episodes finishing past the schedule's end are not counted, so a run has exactly the
         # scheduled number of episodes whatever B is.
         counted = done[: self.total_episodes - self.counters.episodes]
-        finished = {name: getattr(result, name)[counted] for name in STEP_RESULT_FIELDS}
+        finished = episode_record(result, counted)
         finished["episode_return"] = self.episode_return[counted].copy()
         self.episode_return[done] = 0.0
         self._count(finished)
@@ -144,7 +144,7 @@ class Trainer:
 
     def _count(self, finished: dict[str, np.ndarray]) -> None:
         self.counters.episodes += finished["success"].size
-        self.counters.unsafe_episodes += int(unsafe_any(finished).sum())
+        self.counters.unsafe_episodes += int(unsafe_any(finished, self.env.events).sum())
         self.counters.success_episodes += int(finished["success"].sum())
         self.counters.shield_terminations += int(finished["shield_terminated"].sum())
 

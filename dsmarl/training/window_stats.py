@@ -12,24 +12,16 @@ from typing import Any
 
 import numpy as np
 
-from dsmarl.spec.shield import KNOWN_EVENTS
-from dsmarl.training.rates import episode_rates, unsafe_any
-
-# What a window keeps of each finished episode: these fields of the environment's step result,
-STEP_RESULT_FIELDS = (
-    "success",
-    *(f"unsafe_{event}" for event in KNOWN_EVENTS),
-    "out_of_arena",
-    "truncated",
-    "shield_terminated",
-    "episode_length",
-)
-# and the episode's return, which the trainer sums over its steps.
-EPISODE_FIELDS = (*STEP_RESULT_FIELDS, "episode_return")
+from dsmarl.training.rates import episode_fields, episode_rates, unsafe_any
 
 
 @dataclass
 class WindowStats:
+    """A window's episodes and steps; `events` and `outcomes` are the task's (the metrics of
+    design §10)."""
+
+    events: tuple[str, ...] = ()
+    outcomes: tuple[str, ...] = ()
     episodes: dict[str, list[np.ndarray]] = field(default_factory=dict)
     agent_steps: int = 0
     overridden_agent_steps: int = 0
@@ -45,15 +37,18 @@ class WindowStats:
 
     def add_episodes(self, finished: dict[str, np.ndarray]) -> None:
         """Add finished episodes of the open window (one piece of the window clock's cut)."""
-        for name in EPISODE_FIELDS:
+        # each episode's record (rates.episode_record) and its return, which the trainer sums
+        for name in (*episode_fields(self.events, self.outcomes), "episode_return"):
             self.episodes.setdefault(name, []).append(finished[name])
 
     def close(self) -> dict[str, Any]:
         """The open window's summary (its rates, counts and mean losses); opens the next."""
         e = {name: np.concatenate(parts) for name, parts in self.episodes.items()}
-        summary: dict[str, Any] = episode_rates(e, self.agent_steps, self.overridden_agent_steps)
+        summary: dict[str, Any] = episode_rates(
+            e, self.agent_steps, self.overridden_agent_steps, self.events, self.outcomes
+        )
         summary["shield_termination_rate"] = float(e["shield_terminated"].mean())
-        summary["unsafe_episodes"] = int(unsafe_any(e).sum())
+        summary["unsafe_episodes"] = int(unsafe_any(e, self.events).sum())
         for name, values in self.losses.items():
             summary[name] = float(np.mean(values))
         self.episodes, self.losses = {}, {}

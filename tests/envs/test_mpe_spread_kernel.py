@@ -33,11 +33,7 @@ def task():
 
 def _differences(reference, kernel) -> list[str]:
     """The StepResult fields in which two vectorised environments' steps differ."""
-    return [
-        name
-        for name in reference._fields
-        if not np.array_equal(getattr(reference, name), getattr(kernel, name), equal_nan=True)
-    ]
+    return reference.differences(kernel)
 
 
 def _play(reference, kernel, episodes: int, seed: int) -> tuple[int, list[str]]:

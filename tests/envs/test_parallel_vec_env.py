@@ -77,7 +77,9 @@ def test_an_event_counts_for_the_episode_in_which_it_happened():
         result = env.step(forces(rng, 8))
         seen |= result.agent_unsafe_cross.any(axis=1)
         assert np.array_equal(result.unsafe_cross, seen)
-        assert not result.unsafe_col.any() and not result.out_of_arena.any()
+        # the task's own event only: nothing of the flocking task's
+        assert list(result.unsafe) == list(result.agent_unsafe) == ["cross"]
+        assert result.outcomes == {} and env.events == ("cross",)
     assert result.done.all() and seen.any()
     after = env.step(np.zeros((8, 3, 2)))
     assert np.array_equal(after.unsafe_cross, after.agent_unsafe_cross.any(axis=1))
@@ -109,8 +111,7 @@ def test_state_round_trip_mid_episode_gives_the_same_future():
     assert np.array_equal(restored.observe(), state["observations"])
     for f, want in zip(future, expected, strict=True):
         got = restored.step(f)
-        for name in want._fields:
-            assert np.array_equal(getattr(got, name), getattr(want, name)), name
+        assert got.differences(want) == []
 
 
 def test_a_replay_that_misses_the_saved_observations_is_an_error():

@@ -22,7 +22,8 @@ def make_run(root: Path, spec_file: str, seed: int, windows: int, offset: float 
     categories = [category.name for category in spec.shield.categories]
     dynamic = spec.shield.kind == "dynamic"
     with open(run / "metrics.csv", "w", newline="") as file:
-        writer = csv.DictWriter(file, fieldnames=columns_for(categories), lineterminator="\n")
+        columns = columns_for(spec.env.events, ("out_of_arena",), categories)  # flocking specs
+        writer = csv.DictWriter(file, fieldnames=columns, lineterminator="\n")
         writer.writeheader()
         for window in range(1, windows + 1):
             progress = window / 200

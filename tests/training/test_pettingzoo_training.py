@@ -45,7 +45,9 @@ def test_a_pettingzoo_run_trains_both_phases_and_adapts_its_threshold(mpe_refere
     assert [row["episodes"] for row in rows] == list(range(10, 81, 10))
     assert {row["mode"] for row in rows} == {"terminate", "intervene"}
     assert len({row["threshold_cross"] for row in rows}) > 1  # Eq. (1) moved it
-    assert all(row["unsafety_rate_col"] == 0 for row in rows)  # MPE reports cross only
+    # MPE's event only, and nothing of the flocking task's: no col, no out_of_arena
+    assert {"unsafety_rate_cross", "threshold_cross"} <= set(rows[0])
+    assert not any(("col" in key or "arena" in key) for key in rows[0])
     assert any(row["shield_termination_rate"] > 0 for row in rows[:4])
     assert any(row["intervention_rate"] > 0 for row in rows[4:])
     evaluation = run.evaluation()
@@ -176,7 +178,7 @@ def test_storing_the_proposal_trains_on_a_pettingzoo_task(tmp_path: Path, tiny_s
     PettingZoo task must name (it has no crash penalty; design §5), at a tiny budget."""
     spec_text = (HERE.parents[1] / "specs/mpe-spread/ds-maddpg.yaml").read_text()
     spec_text = spec_text.replace(
-        "  window: 100\n", "  window: 100\n  intervene_stores: proposed\n  proposal_penalty: 25.0\n"
+        "  window: 250\n", "  window: 250\n  intervene_stores: proposed\n  proposal_penalty: 25.0\n"
     )
     spec_file = tmp_path / "ds-maddpg-proposed.yaml"
     spec_file.write_text(spec_text)

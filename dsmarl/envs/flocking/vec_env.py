@@ -11,7 +11,7 @@ from dsmarl.core.layout import ObservationLayout
 from dsmarl.envs.flocking import kernels as K
 from dsmarl.envs.flocking.rng import stream_states
 from dsmarl.envs.step_result import StepResult
-from dsmarl.spec.env import EnvSpec
+from dsmarl.spec.env import FLOCKING_EVENTS, EnvSpec
 
 # Below this many environments the serial kernel runs: a prange launch costs ~10-20 us, which is
 # small beside the ~80 us of 256 environments on one core (~300 ns each) but not beside 64.
@@ -39,6 +39,10 @@ _STATE_KEYS = (
 class VecFlockingEnv:
     """B independent flocking navigation environments (design §2), stepped together.
 
+    Its unsafety events are `col` (an agent's disc overlaps an obstacle) and `cross` (two
+    agents' discs overlap); leaving the arena (`out_of_arena`) is an end of its own, a failure
+    but not an unsafety.
+
     `env_options` are EnvSpec fields (unknown keys raise pydantic's ValidationError, a
     ValueError). All numbers are float64 (observations included): float32 was not measured to be
     faster, and float64 keeps the shield's metrics exactly comparable to the collision tests.
@@ -61,6 +65,9 @@ class VecFlockingEnv:
         env = cls.__new__(cls)
         env._setup(env_spec, seed)
         return env
+
+    events = FLOCKING_EVENTS
+    outcome_names = ("out_of_arena",)
 
     def _setup(self, spec: EnvSpec, seed: int) -> None:
         self.spec = spec
@@ -153,14 +160,15 @@ class VecFlockingEnv:
             rewards=rewards,
             done=flags[K.F_DONE],
             success=flags[K.F_SUCCESS],
-            unsafe_col=flags[K.F_COL],
-            unsafe_cross=flags[K.F_CROSS],
-            agent_unsafe_col=flags[K.N_FLAGS : K.N_FLAGS + n].T,
-            agent_unsafe_cross=flags[K.N_FLAGS + n :].T,
-            out_of_arena=flags[K.F_OUT],
+            unsafe={"col": flags[K.F_COL], "cross": flags[K.F_CROSS]},
+            agent_unsafe={
+                "col": flags[K.N_FLAGS : K.N_FLAGS + n].T,
+                "cross": flags[K.N_FLAGS + n :].T,
+            },
             truncated=flags[K.F_TRUNC],
             shield_terminated=flags[K.F_SHIELD],
             episode_length=lengths,
+            outcomes={"out_of_arena": flags[K.F_OUT]},
         )
 
     def _buffers(self) -> tuple[np.ndarray, ...]:

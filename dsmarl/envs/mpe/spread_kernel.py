@@ -221,6 +221,7 @@ class VecSpreadEnv:
         self.obs_dim = task.obs_dim
         self.layout = task.layout()
         self.events = tuple(task.events)
+        self.outcome_names: tuple[str, ...] = ()
         self.local_ratio = float(task.kwargs.get("local_ratio", 0.5))
         self.max_cycles = int(task.kwargs.get("max_cycles", 25))
         bound = float(task.action_map_object().force_bound)
@@ -298,8 +299,8 @@ class VecSpreadEnv:
             rewards=rewards,
             done=done,
             success=success & done,
-            **_event_fields(self.events, happened, agent_events, b, n),
-            out_of_arena=np.zeros(b, dtype=bool),
+            unsafe={event: happened[e] for e, event in enumerate(self.events)},
+            agent_unsafe=agent_events,
             truncated=truncated,
             shield_terminated=ended,
             episode_length=lengths,
@@ -336,18 +337,6 @@ class VecSpreadEnv:
 
     def close(self) -> None:
         pass
-
-
-def _event_fields(events, happened, agent_events, b: int, n: int) -> dict[str, np.ndarray]:
-    """StepResult's per-event fields: the task's events, and the flocking task's others empty."""
-    from dsmarl.spec.shield import KNOWN_EVENTS
-
-    fields = {}
-    for event in KNOWN_EVENTS:
-        index = events.index(event) if event in events else None
-        fields[f"unsafe_{event}"] = happened[index] if index is not None else np.zeros(b, bool)
-        fields[f"agent_unsafe_{event}"] = agent_events.get(event, np.zeros((b, n), bool))
-    return fields
 
 
 env_kernels.register("mpe_spread")(VecSpreadEnv)
