@@ -45,6 +45,7 @@ def _generator():
 # --- generated pages -------------------------------------------------------------------------
 
 
+@pytest.mark.pinned  # the CLI page is typer's rendering, which changes between releases
 def test_generated_pages_match_the_code():
     for path, text in _generator().pages().items():
         committed = path.read_text(encoding="utf-8") if path.exists() else ""

@@ -64,9 +64,11 @@ def test_each_cell_is_the_t_interval_of_its_runs_values(report_dir: Path, row: d
     mean, sd = float(np.mean(values)), float(np.std(values, ddof=1))
     half = stats.t.ppf(0.975, n - 1) * sd / math.sqrt(n)
     interval = cell["interval"]
+    # the formula, to scipy's t quantile of another release (about 1e-11); the bits are the
+    # byte-for-byte test's
     assert interval["mean"] == pytest.approx(mean, abs=1e-12)
-    assert interval["low"] == pytest.approx(mean - half, abs=1e-12)
-    assert interval["high"] == pytest.approx(mean + half, abs=1e-12)
+    assert interval["low"] == pytest.approx(mean - half, abs=1e-9)
+    assert interval["high"] == pytest.approx(mean + half, abs=1e-9)
 
 
 def _holm(p_values: list[float]) -> list[float]:
@@ -114,9 +116,10 @@ def test_each_verdict_is_the_rule_recomputed_from_eval_json(report_dir: Path):
         if p < 0.05:
             expected = "holds" if difference > 0 else "contradicted"
         assert claim["verdict"] == expected, claim["text"]
-        assert claim["test"]["p_adjusted"] == pytest.approx(p, rel=1e-9, abs=1e-12)
+        assert claim["test"]["p_adjusted"] == pytest.approx(p, rel=1e-7, abs=1e-12)
 
 
+@pytest.mark.pinned
 @pytest.mark.parametrize("report_dir", REPORT_DIRS, ids=_name)
 def test_dsmarl_report_writes_the_committed_report_again_byte_for_byte(
     report_dir: Path, monkeypatch

@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 
 import pytest
+from optional_packages import mpe_marked
 from rich.console import Console
 from typer.testing import CliRunner
 
@@ -400,7 +401,8 @@ def test_a_copied_reproduction_reports_again_byte_for_byte(one_seed_project: Pat
 
 
 @pytest.mark.parametrize(
-    "recipe_path", sorted((HERE.parents[1] / "reproduce").glob("*.yaml")), ids=lambda p: p.stem
+    "recipe_path",
+    mpe_marked(sorted((HERE.parents[1] / "reproduce").glob("*.yaml")), ids=lambda p: p.stem),
 )
 def test_every_shipped_recipe_loads_and_expands_at_every_budget(recipe_path: Path, tmp_path: Path):
     from dsmarl.experiments.run_requests import expand

@@ -35,8 +35,9 @@ def test_t_interval_by_hand():
     assert interval.n == 3
     assert interval.mean == pytest.approx(0.7, abs=1e-15)
     assert interval.sd == pytest.approx(0.1, abs=1e-15)
-    assert interval.low == pytest.approx(0.7 - half, abs=1e-12)
-    assert interval.high == pytest.approx(0.7 + half, abs=1e-12)
+    # scipy's t quantile agrees to about 1e-11 from release to release
+    assert interval.low == pytest.approx(0.7 - half, abs=1e-10)
+    assert interval.high == pytest.approx(0.7 + half, abs=1e-10)
 
 
 def test_one_seed_has_no_interval_and_equal_seeds_a_zero_width_one():
@@ -90,9 +91,9 @@ def test_welch_test_by_hand():
     assert float(result.df) == pytest.approx(1323 / 601, abs=1e-12)
     assert float(result.statistic) == pytest.approx(0.12 / se, abs=1e-12)
     assert float(result.statistic) == pytest.approx(2.02837021134844, abs=1e-12)
-    assert float(result.p_value) == pytest.approx(0.1679092605297, abs=1e-12)
-    assert float(result.low) == pytest.approx(0.17 - 3.946702792847883 * se, abs=1e-12)
-    assert float(result.high) == pytest.approx(0.17 + 3.946702792847883 * se, abs=1e-12)
+    assert float(result.p_value) == pytest.approx(0.1679092605297, abs=1e-10)  # scipy's t cdf
+    assert float(result.low) == pytest.approx(0.17 - 3.946702792847883 * se, abs=1e-10)
+    assert float(result.high) == pytest.approx(0.17 + 3.946702792847883 * se, abs=1e-10)
 
 
 def test_welch_with_one_constant_arm_has_the_other_arms_df():

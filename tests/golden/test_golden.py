@@ -25,6 +25,7 @@ from golden import (
 )
 
 GOLDEN = Path(__file__).resolve().with_name("golden.py")
+pytestmark = pytest.mark.pinned
 IN_CI = os.environ.get("CI", "").lower() == "true"
 
 

@@ -6,6 +6,7 @@ from pathlib import Path
 import pytest
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
+from optional_packages import mpe_marked
 from typer.testing import CliRunner
 
 from dsmarl.cli import app
@@ -132,7 +133,7 @@ def test_a_string_the_loader_would_read_as_another_type_is_written_quoted(text: 
     assert parse_yaml(dump_yaml(data))[0] == data
 
 
-@pytest.mark.parametrize("path", SPECS, ids=[p.name for p in SPECS])
+@pytest.mark.parametrize("path", mpe_marked(SPECS, ids=lambda p: p.name))
 def test_shipped_specs_validate_and_show_round_trips(path: Path, tmp_path: Path):
     spec = load_spec(path)
     result = CliRunner().invoke(app, ["spec", "show", str(path)])

@@ -7,6 +7,7 @@ import shutil
 from pathlib import Path
 
 import pytest
+from optional_packages import needs_mpe2
 
 from dsmarl.experiments.recipe import load_recipe
 from dsmarl.experiments.run_requests import expand
@@ -68,6 +69,7 @@ def test_a_budget_naming_a_path_outside_out_is_refused(tmp_path: Path):
         expand(load_recipe(path), path, "../up", tmp_path / "out")
 
 
+@needs_mpe2  # the mpe-spread recipe's runs are among them
 def test_the_committed_run_directories_keep_their_names_under_the_rule():
     """Every run directory committed under docs/results/BUDGET is a run some recipe asks for at
     that budget: a change of the naming rule would leave them behind, and the reports with them."""
