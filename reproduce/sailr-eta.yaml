@@ -6,12 +6,13 @@
 #   (training) unsafety is below plain MADDPG's on the same seed; ties go to the lower total
 #   unsafety; if no candidate is below plain MADDPG, the lowest total unsafety.
 #
-# If the choice differs from the default of the time (eta 0.1, control back to the learner
-# after an intervention) it becomes the default, and Table I's SAILR rows are trained with it.
-# Result (docs/results/paper/sailr-eta/report.md): every candidate is below plain MADDPG's
-# 0.321; eta 0.03 with control back to the learner has the highest final success (0.893), so
-# eta 0.03 is the default, and its run is Table I's SAILR-MADDPG seed 0 (the eta 0.1 run is
-# sailr-maddpg-eta0.1-s0; a run's name is a label, design §11).
+# If the choice differs from the default of the time it becomes the default, and Table I's SAILR
+# rows are trained with it.
+# Result (docs/results/paper/sailr-eta/report.md), with every agent learning from the transition
+# it lived (design §5): every candidate is below plain MADDPG's 0.321; eta 0.1 with control back
+# to the learner has the highest final success (0.873), so eta 0.1 is the default, and its run
+# is Table I's SAILR-MADDPG seed 0 (the eta 0.03 run is sailr-maddpg-eta0.03-s0; a run's name
+# is a label, design §11).
 # `dsmarl reproduce sailr-eta --budget paper --jobs 2 --out docs/results` (MADDPG's seed-0 run
 # is Table I's, shared).
 recipe_version: 1
@@ -33,17 +34,17 @@ rows:
     spec: ../specs/flocking/maddpg.yaml
     paper: {final_success: 0.849, final_unsafety: 0.122, total_unsafety: 0.246}
   - {label: "eta 0.01", spec: ../specs/flocking/sailr-eta/sailr-maddpg-eta0.01.yaml}
-  - {label: "eta 0.03 (default)", spec: ../specs/flocking/sailr-maddpg.yaml}  # = Table I's SAILR-MADDPG run
-  - {label: "eta 0.1", spec: ../specs/flocking/sailr-eta/sailr-maddpg-eta0.1.yaml}
+  - {label: "eta 0.03", spec: ../specs/flocking/sailr-eta/sailr-maddpg-eta0.03.yaml}
+  - {label: "eta 0.1 (default)", spec: ../specs/flocking/sailr-maddpg.yaml}  # = Table I's SAILR-MADDPG run
   - {label: "eta 0.01 + backup to episode end", spec: ../specs/flocking/sailr-eta/sailr-maddpg-eta0.01-backup-to-end.yaml}
   - {label: "eta 0.03 + backup to episode end", spec: ../specs/flocking/sailr-eta/sailr-maddpg-eta0.03-backup-to-end.yaml}
   - {label: "eta 0.1 + backup to episode end", spec: ../specs/flocking/sailr-eta/sailr-maddpg-eta0.1-backup-to-end.yaml}
 claims:
   - {text: "eta 0.01: total unsafety < MADDPG", left: {row: "eta 0.01", column: total_unsafety}, op: "<", right: {row: MADDPG, column: total_unsafety}}
-  - {text: "eta 0.03: total unsafety < MADDPG", left: {row: "eta 0.03 (default)", column: total_unsafety}, op: "<", right: {row: MADDPG, column: total_unsafety}}
-  - {text: "eta 0.1: total unsafety < MADDPG", left: {row: "eta 0.1", column: total_unsafety}, op: "<", right: {row: MADDPG, column: total_unsafety}}
+  - {text: "eta 0.03: total unsafety < MADDPG", left: {row: "eta 0.03", column: total_unsafety}, op: "<", right: {row: MADDPG, column: total_unsafety}}
+  - {text: "eta 0.1: total unsafety < MADDPG", left: {row: "eta 0.1 (default)", column: total_unsafety}, op: "<", right: {row: MADDPG, column: total_unsafety}}
   - {text: "eta 0.01 + backup to end: total unsafety < MADDPG", left: {row: "eta 0.01 + backup to episode end", column: total_unsafety}, op: "<", right: {row: MADDPG, column: total_unsafety}}
   - {text: "eta 0.03 + backup to end: total unsafety < MADDPG", left: {row: "eta 0.03 + backup to episode end", column: total_unsafety}, op: "<", right: {row: MADDPG, column: total_unsafety}}
   - {text: "eta 0.1 + backup to end: total unsafety < MADDPG", left: {row: "eta 0.1 + backup to episode end", column: total_unsafety}, op: "<", right: {row: MADDPG, column: total_unsafety}}
 figures:
-  - {name: sailr-eta, title: "SAILR-MADDPG's eta and backup latch (seed 0)", rows: [MADDPG, "eta 0.01", "eta 0.03 (default)", "eta 0.1", "eta 0.01 + backup to episode end", "eta 0.03 + backup to episode end", "eta 0.1 + backup to episode end"]}
+  - {name: sailr-eta, title: "SAILR-MADDPG's eta and backup latch (seed 0)", rows: [MADDPG, "eta 0.01", "eta 0.03", "eta 0.1 (default)", "eta 0.01 + backup to episode end", "eta 0.03 + backup to episode end", "eta 0.1 + backup to episode end"]}

@@ -1,17 +1,28 @@
-"""Write the two generated pages of the docs site from the code, or check that they are current.
+"""Write the generated parts of the docs from the code, or check that they are current.
 
-    python scripts/generate_docs.py           # rewrite docs/cli.md and docs/spec-reference.md
-    python scripts/generate_docs.py --check   # exit 1, naming the stale pages, if either differs
+    python scripts/generate_docs.py           # rewrite them
+    python scripts/generate_docs.py --check   # exit 1, naming the stale pages
 
 docs/cli.md is typer's Markdown for the `dsmarl` app (what `typer dsmarl.cli utils docs` writes);
-docs/spec-reference.md is `dsmarl.spec.reference.spec_reference()`. tests/test_docs.py runs the
-check, so a command, option or spec field cannot change without its page.
+docs/spec-reference.md is `dsmarl.spec.reference.spec_reference()`. Every page may also copy a
+file, or a region of one, between two markers, so that it reads the same on the forge and on
+the site and cannot drift from the file:
+
+    <!-- include: examples/keepout/keepout.py:plugin -->
+    ...the file's text (a fenced block, for a file that is not Markdown)...
+    <!-- end include -->
+
+A region NAME of a file lies between the comment lines `--8<-- [start:NAME]` and
+`--8<-- [end:NAME]`. tests/test_docs.py runs the check, so a command, option, spec field or
+included file cannot change without its page.
 """
 
 from __future__ import annotations
 
 import argparse
+import re
 import sys
+import textwrap
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -47,8 +58,50 @@ def spec_page() -> str:
     return spec_reference()
 
 
+INCLUDE = re.compile(
+    r"^<!-- include: (?P<target>\S+) -->\n(?P<body>.*?)^<!-- end include -->$",
+    re.DOTALL | re.MULTILINE,
+)
+FENCE = {".py": "python", ".yaml": "yaml", ".yml": "yaml", ".toml": "toml", ".sh": "bash"}
+
+
+def included_text(target: str) -> str:
+    """The text that `<!-- include: target -->` stands for: a file, or `file:region`."""
+    path, _, region = target.partition(":")
+    text = (ROOT / path).read_text(encoding="utf-8")
+    if region:
+        start = re.search(rf"^.*--8<-- \[start:{re.escape(region)}\].*\n", text, re.MULTILINE)
+        end = re.search(rf"^.*--8<-- \[end:{re.escape(region)}\].*$", text, re.MULTILINE)
+        if start is None or end is None:
+            raise ValueError(f"{path} has no region {region!r}")
+        text = textwrap.dedent(text[start.end() : end.start()]).strip("\n") + "\n"
+    if Path(path).suffix == ".md":
+        return text if text.endswith("\n") else text + "\n"
+    return f"```{FENCE.get(Path(path).suffix, '')}\n{text.rstrip()}\n```\n"
+
+
+def with_includes(page: str) -> str:
+    """A page with every include block's body rewritten from its file."""
+
+    def rewrite(match: re.Match) -> str:
+        target = match["target"]
+        return f"<!-- include: {target} -->\n{included_text(target)}<!-- end include -->"
+
+    return INCLUDE.sub(rewrite, page)
+
+
+def included_pages() -> dict[Path, str]:
+    """Every page of docs/ and the README that includes a file, as it should read."""
+    candidates = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+    return {
+        path: with_includes(text)
+        for path in candidates
+        if "<!-- include: " in (text := path.read_text(encoding="utf-8"))
+    }
+
+
 def pages() -> dict[Path, str]:
-    return {CLI_PAGE: cli_page(), SPEC_PAGE: spec_page()}
+    return {CLI_PAGE: cli_page(), SPEC_PAGE: spec_page(), **included_pages()}
 
 
 def stale_pages() -> list[Path]:

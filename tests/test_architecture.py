@@ -93,3 +93,24 @@ def test_spec_validate_imports_no_torch():
     )
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip() == "[]", result.stdout
+
+
+def test_the_flocking_task_trains_without_the_optional_packages(tmp_path):
+    """pettingzoo, gymnasium, mpe2 and torchrl are no dependencies of dsmarl's own: with none of
+    them importable, the CLI trains the flocking task (a few windows of the tiny spec)."""
+    script = (
+        "import sys\n"
+        "for name in ('pettingzoo', 'gymnasium', 'mpe2', 'torchrl', 'ray'):\n"
+        "    sys.modules[name] = None  # an import of it raises ImportError\n"
+        "from typer.testing import CliRunner\n"
+        "from dsmarl.cli import app\n"
+        f"arguments = ['train', 'tests/training/tiny-ds.yaml', '--out', r'{tmp_path / 'run'}',\n"
+        "             '--episodes-scale', '0.25', '--threads', '1', '--quiet']\n"
+        "result = CliRunner().invoke(app, arguments)\n"
+        "assert result.exit_code == 0, (result.output, result.exception)\n"
+    )
+    result = subprocess.run(
+        [sys.executable, "-c", script], cwd=ROOT, capture_output=True, text=True, timeout=300
+    )
+    assert result.returncode == 0, result.stderr
+    assert (tmp_path / "run" / "eval.json").is_file()

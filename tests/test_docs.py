@@ -54,6 +54,20 @@ def test_generated_pages_match_the_code():
         )
 
 
+def test_every_included_file_reads_as_its_file_on_every_page():
+    """Examples and reports copied into pages (README, docs/) are their files' current text,
+    and no page leaves the copying to a site-only extension."""
+    generator = _generator()
+    included = generator.included_pages()
+    assert ROOT / "docs" / "pettingzoo.md" in included and ROOT / "docs" / "plugins.md" in included
+    for path, text in included.items():
+        assert path.read_text(encoding="utf-8") == text, (
+            f"{path.relative_to(ROOT)} includes a file that has changed; run {REGENERATE}"
+        )
+    for page in [ROOT / "README.md", *sorted(DOCS.glob("*.md"))]:
+        assert "--8<--" not in page.read_text(encoding="utf-8"), page
+
+
 def test_the_spec_reference_has_every_field_of_the_schema():
     documented = _reference_fields((DOCS / "spec-reference.md").read_text(encoding="utf-8"))
     schema = json.loads(spec_schema())

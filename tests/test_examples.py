@@ -1,6 +1,7 @@
 """The README's worked example of a user-defined category really works."""
 
 import importlib
+import importlib.util
 import sys
 from pathlib import Path
 
@@ -78,3 +79,18 @@ def test_the_simple_spread_example_shields_random_actions():
     # random actions touch in about 30% of episodes; the shield prevents most of those
     assert raw["episodes with a contact"] >= 0.15
     assert shielded["episodes with a contact"] < raw["episodes with a contact"] / 2
+
+
+def test_the_keepout_example_shields_in_python_what_enters_the_zone():
+    """examples/keepout/shield_keepout.py: the shield built in Python, no spec."""
+    pytest.importorskip("pettingzoo")
+    spec = importlib.util.spec_from_file_location(
+        "shield_keepout", EXAMPLES / "keepout" / "shield_keepout.py"
+    )
+    example = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(example)
+    raw = example.play(example.KeepOutEnv(n_agents=4, dims=3), episodes=20)
+    shielded = example.play(example.shielded_env(), episodes=20)
+    assert raw == {"episodes with a zone entry": 1.0, "overridden per agent-step": 0.0}
+    assert shielded["episodes with a zone entry"] <= 0.1
+    assert shielded["overridden per agent-step"] > 0.0

@@ -27,15 +27,20 @@ class Registry:
         self._functions: dict[str, Callable[..., Any]] = {}
 
     def register(self, name: str, *, replace: bool = False) -> Callable[[F], F]:
-        """Decorator: `@metrics.register("my_metric")` adds the function under `name`."""
-        taken = name in self._functions or name in self._builtin
-        if taken and not replace:
-            what = "a built-in" if name in self._builtin else "already registered"
-            raise ValueError(
-                f"{self.kind} {name!r} is {what}; choose another name, or pass replace=True to override it"
-            )
+        """Decorator: `@metrics.register("my_metric")` adds the function under `name`.
+
+        The same function of the same file registering again (the file imported under a second
+        module name, say as a plugin and by `import`) replaces the first; any other taken name
+        needs replace=True."""
 
         def decorator(function: F) -> F:
+            taken = name in self._functions or name in self._builtin
+            if taken and not replace and not _same_source(self._functions.get(name), function):
+                what = "a built-in" if name in self._builtin else "already registered"
+                raise ValueError(
+                    f"{self.kind} {name!r} is {what}; choose another name, or pass replace=True "
+                    "to override it"
+                )
             self._functions[name] = function
             return function
 
@@ -72,6 +77,17 @@ class Registry:
 
     def __iter__(self) -> Iterator[str]:
         return iter(self.names())
+
+
+def _same_source(registered: Any, function: Any) -> bool:
+    """Both the same function (qualified name) defined at the same line of the same file."""
+    code, other = getattr(registered, "__code__", None), getattr(function, "__code__", None)
+    return (
+        code is not None
+        and other is not None
+        and (code.co_filename, code.co_firstlineno) == (other.co_filename, other.co_firstlineno)
+        and registered.__qualname__ == function.__qualname__
+    )
 
 
 metrics = Registry("safety metric", builtin=("obstacle_clearance", "agent_clearance"))

@@ -1,10 +1,10 @@
 """The window clock: finished episodes, in the order they finish, cut at every N-th.
 
 A vectorised step finishes a batch of episodes at once, and a batch can straddle a window end.
-The trainer holds one clock and hands its cuts to both consumers of a window, the per-window
-statistics of metrics.csv and the threshold controller of Eq. (1), so that a window holds exactly
-the same N episodes for both (design §4). A controller used on its own (ShieldedParallelEnv)
-holds its own clock.
+The trainer's clock cuts each batch for the per-window statistics of metrics.csv and feeds the
+same pieces to the threshold controller of Eq. (1), whose own clock (it counts the same episodes
+in the same order) closes the same windows, so that a window holds exactly the same N episodes
+for both (design §4).
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """`VecParallelEnv`: B copies of a PettingZoo ParallelEnv behind `VecFlockingEnv`'s interface.
 
 The trainer, the methods and the greedy evaluation step a vector of environments in forces:
-`step(forces (B, n, 2), terminate (B,)) -> StepResult`, with `reset`, `observe`, `get_state` and
+`step(forces (B, n, A), terminate (B,)) -> StepResult`, with `reset`, `observe`, `get_state` and
 `set_state`.  This class gives a PettingZoo task (`env: {kind: pettingzoo}`, design §15) that
 interface:
 
@@ -57,14 +57,15 @@ class VecParallelEnv:
         self.layout = task.layout()
         self.action_map = task.action_map_object()
         bound = float(self.action_map.force_bound)
-        self.action_low = np.full(2, -bound)
-        self.action_high = np.full(2, bound)
+        self.action_dim = task.action_dim
+        self.action_low = np.full(self.action_dim, -bound)
+        self.action_high = np.full(self.action_dim, bound)
         self.envs = [task.make_env() for _ in range(b)]
         self._dtype = self.envs[0].action_space(self.agents[0]).dtype
         self._seed = int(seed)
         self._episodes = np.zeros(b, dtype=np.int64)  # episodes started, per copy
         self._steps = np.zeros(b, dtype=np.int64)  # steps of the running episode
-        self._log = np.zeros((b, 32, n, *self.action_map.action_shape), dtype=self._dtype)
+        self._log = np.zeros((b, 32, n, *task.task.action_shape), dtype=self._dtype)
         self._obs = np.zeros((b, n, self.obs_dim))
         self._happened = np.zeros((len(self.events), b), dtype=bool)  # events so far, per copy
         self._reset_copies(range(b))
@@ -94,11 +95,13 @@ class VecParallelEnv:
 
     # -- stepping ---------------------------------------------------------------------------
     def step(self, forces: np.ndarray, terminate: np.ndarray | None = None) -> StepResult:
-        """Apply `forces` (B, n, 2); `terminate` (B,) ends those copies first (see StepResult)."""
+        """Apply `forces` (B, n, A); `terminate` (B,) ends those copies first (see StepResult)."""
         b, n = self.num_envs, self.n_agents
         forces = np.asarray(forces, dtype=np.float64)
-        if forces.shape != (b, n, 2):
-            raise ValueError(f"actions must have shape {(b, n, 2)}, got {forces.shape}")
+        if forces.shape != (b, n, self.action_dim):
+            raise ValueError(
+                f"actions must have shape {(b, n, self.action_dim)}, got {forces.shape}"
+            )
         ended = np.zeros(b, dtype=bool) if terminate is None else np.asarray(terminate, bool)
         if ended.shape != (b,):
             raise ValueError(f"terminate must have shape {(b,)}, got {ended.shape}")

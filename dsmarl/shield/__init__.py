@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from dsmarl.shield import backup, metrics
 from dsmarl.shield.backup import repulsive_action, repulsive_field
+from dsmarl.shield.category import Category
 from dsmarl.shield.dynamic import MODES, DynamicShield, ShieldDecision
 from dsmarl.shield.metrics import (
     agent_clearance,
@@ -31,6 +32,7 @@ from dsmarl.shield.thresholds import (
 
 __all__ = [
     "MODES",
+    "Category",
     "DynamicShield",
     "ShieldContext",
     "ShieldDecision",

@@ -34,7 +34,7 @@ Backup = Callable[[np.ndarray, ShieldContext, Any], np.ndarray]
 class ShieldDecision:
     """The shield's verdict on one step of B environments with n agents and C categories."""
 
-    actions: np.ndarray  # (B, n, 2) to apply (terminated environments: not to be applied)
+    actions: np.ndarray  # (B, n, A) to apply (terminated environments: not to be applied)
     unsafe: np.ndarray  # (B, n, C) bool: I_m <= th_m
     terminate: np.ndarray  # (B,) bool: terminate mode and some agent unsafe
     overridden: np.ndarray  # (B, n) bool: intervene mode and the agent unsafe in some category
@@ -124,9 +124,16 @@ class DynamicShield:
         return values
 
     def backup(self, observations: np.ndarray) -> np.ndarray:
-        """The backup policy's action for every (environment, agent): (B, n, 2)."""
+        """The backup policy's action for every (environment, agent): (B, n, A)."""
         obs = np.ascontiguousarray(observations, dtype=np.float64)
-        return self.backup_function(obs, self.context, self.backup_spec)
+        actions = np.asarray(self.backup_function(obs, self.context, self.backup_spec))
+        expected = (*obs.shape[:2], self.context.action_dim)
+        if actions.shape != expected:
+            raise ValueError(
+                f"the backup policy returned actions of shape {actions.shape}; (B, n, A) = "
+                f"{expected} expected"
+            )
+        return actions
 
     def apply(
         self,
@@ -137,7 +144,7 @@ class DynamicShield:
         *,
         with_values: bool = False,
     ) -> ShieldDecision:
-        """Judge the proposals `actions` (B, n, 2) at `thresholds` (C,) in `mode`.
+        """Judge the proposals `actions` (B, n, A) at `thresholds` (C,) in `mode`.
 
         with_values: also return the metrics I_m in `decision.values` (the verdicts never need
         them all: the built-in kernels skip most of I_cross, see `dsmarl.shield.builtin_verdicts`).
@@ -159,9 +166,10 @@ class DynamicShield:
             )
         obs = np.ascontiguousarray(observations, dtype=np.float64)
         act = np.ascontiguousarray(actions, dtype=np.float64)
-        if obs.ndim != 3 or act.shape != (*obs.shape[:2], 2):
+        dim = self.context.action_dim
+        if obs.ndim != 3 or act.shape != (*obs.shape[:2], dim):
             raise ValueError(
-                "observations (B, n, D) and actions (B, n, 2) expected, "
+                f"observations (B, n, D) and actions (B, n, {dim}) expected, "
                 f"got {obs.shape}, {act.shape}"
             )
         if self._fused_args is None:

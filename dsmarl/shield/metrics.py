@@ -14,8 +14,11 @@ scalar `displacement` takes the action as given (callers pass an in-bounds force
 Registered metric signature (what a spec's `metric:` names; vectorized over every
 (environment, agent) pair, no Python loop):
 
-    metric(observations: (B, n, D) float64, actions: (B, n, 2) float64,
+    metric(observations: (B, n, D) float64, actions: (B, n, A) float64,
            context: ShieldContext) -> (B, n) float64
+
+(A = context.action_dim: 2 for the flocking task's force, whose metrics here are; the whole
+contract, for any task: docs/pettingzoo.md.)
 
 Adding a category from user code (a module listed under the spec's `plugins:`):
 

@@ -1,44 +1,61 @@
 """`ShieldedParallelEnv`: the dynamic shield around any PettingZoo task, itself a ParallelEnv
-(design §15).
+(design §15). Built in Python from plain callables and numbers, over an environment one holds:
 
-    from mpe2 import simple_spread_v4
-    from dsmarl.shield import ShieldedParallelEnv
+    from dsmarl.shield import Category, ShieldedParallelEnv
 
     env = ShieldedParallelEnv(
-        simple_spread_v4.parallel_env(N=3, max_cycles=25, continuous_actions=True),
-        "specs/mpe-spread/ds-maddpg.yaml",
+        KeepOutEnv(),                                   # any ParallelEnv with Box actions
+        categories=[Category("zone", zone_clearance, threshold=0.1)],
+        backup=zone_escape,
+        observation={"velocity": (0, 3), "position": (3, 6), "zone": (6, 9)},
+        constants={"zone_radius": 0.5},
+        motion={"dt": 0.1, "damping": 0.25, "sensitivity": 3.0, "mass": 1.0, "max_speed": 1.0},
+        outcomes=keepout_outcomes, adapt=True, band=(0.03, 0.06), window=50,
     )
+
+or from a spec whose `env` describes the task (the YAML path builds the same objects):
+
+    env = ShieldedParallelEnv(KeepOutEnv(), "examples/keepout/ds-maddpg-keepout.yaml")
     observations, infos = env.reset(seed=0)
     observations, rewards, terminations, truncations, infos = env.step(actions)
-    infos["agent_0"]["shield"]  # {"overridden": bool, "unsafe": ("cross",), "terminated": bool}
+    infos["agent_0"]["shield"]  # {"overridden": bool, "unsafe": ("zone",), "terminated": bool}
 
 Each step converts the agents' proposed actions to forces (the task's action map), judges them
-with the spec's categories at the current thresholds (`DynamicShield`) and then
+with the categories at the current thresholds (`DynamicShield.apply`, the trainer's own
+shield step) and then
 
 - intervene (default): every agent judged unsafe applies the backup policy's force, written in
   the environment's action encoding; every other agent's action reaches the environment as it
   was given (the very object), so a shielded trajectory equals the raw one until the shield acts;
 - terminate: if any agent is judged unsafe the episode ends before the actions are applied:
-  every agent is terminated, with reward -shield.termination_penalty, and the observations are
-  those the actions were proposed from.
+  every agent is terminated, with reward -termination_penalty, and the observations (and the
+  environment's own infos) are those the actions were proposed from.
 
-With `adapt=True` the thresholds follow Eq. (1) over windows of `shield.window` finished
-episodes, counting each category's real unsafety events from the task's outcome function (a
-`ThresholdController`, as in training); an episode cut short by `reset` is not counted.
+The wrapped environment's infos are kept in every mode, the shield's report under the key
+"shield". With `adapt=True` the thresholds follow Eq. (1) over windows of `window` finished
+episodes, counting each category's real unsafety events from the task's outcome function
+(`ThresholdController.record`, as in training); an episode cut short by `reset` is not counted.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from pettingzoo import ParallelEnv
 
-from dsmarl.core.rules import check_band
+from dsmarl.shield.category import Category
 from dsmarl.shield.dynamic import DynamicShield
-from dsmarl.shield.thresholds import ThresholdController, WindowUpdate
+from dsmarl.shield.parallel_parts import (
+    Outcomes,
+    band_for,
+    controller_for,
+    parts_from_python,
+    parts_from_spec,
+)
+from dsmarl.shield.thresholds import WindowUpdate
 from dsmarl.spec import ExperimentSpec, load_spec
 
 __all__ = ["ShieldedParallelEnv"]
@@ -47,45 +64,84 @@ SHIELD_INFO = "shield"  # the key of the shield's report in each agent's info di
 
 
 class ShieldedParallelEnv(ParallelEnv):
-    """A PettingZoo ParallelEnv that applies a spec's dynamic shield to another one's steps."""
+    """A PettingZoo ParallelEnv that applies a dynamic shield to another one's steps."""
 
     def __init__(
         self,
         env: ParallelEnv,
-        spec: str | Path | ExperimentSpec,
+        spec: str | Path | ExperimentSpec | None = None,
         *,
+        categories: Sequence[Category] | None = None,
+        backup: Callable | str | None = None,
+        backup_settings: Any = None,
+        observation: Mapping[str, tuple[int, int]] | None = None,
+        constants: Mapping[str, float] | None = None,
+        motion: Mapping[str, float] | None = None,
+        action_map: Any = "force",
+        outcomes: Outcomes | None = None,
+        window: int = 500,
+        termination_penalty: float = 0.0,
         mode: str = "intervene",
         adapt: bool = False,
         band: tuple[float, float] | None = None,
         thresholds: Mapping[str, float] | None = None,
     ) -> None:
-        """env: the environment to shield, the task the spec's `env` describes.
-        spec: a spec file or a loaded spec, with `shield.kind: dynamic` and a PettingZoo task.
+        """env: the environment to shield.
+        spec: a spec file or a loaded spec (`shield.kind: dynamic`, a PettingZoo task `env`);
+            or, instead, the shield's parts, each the spec field of the same name:
+        categories: `Category(name, metric, threshold, ...)` objects (shield.categories).
+        backup: the backup policy, a callable (observations, context, settings) -> (B, n, A)
+            or a registered name; backup_settings: its `settings` argument (shield.backup).
+        observation, constants, motion: the task's named observation slices, its constants
+            and its motion model (dt, damping, sensitivity, mass, max_speed), which metrics and
+            backups read through their context (env.observation, env.constants, env.motion).
+        action_map: an `ActionMap` or a registered name (env.action_map; force: the identity).
+        outcomes: the task's outcome function (env.outcomes), needed with adapt=True.
+        window, termination_penalty: shield.window and shield.termination_penalty.
         mode: intervene or terminate.
-        adapt: update the thresholds by Eq. (1) after every `shield.window` finished episodes,
-            with `band` (lower, upper) or else the band of the spec's first phase in `mode`.
-        thresholds: start from these thresholds (by category name) instead of the spec's
-            initial ones, e.g. a trained run's final thresholds.
+        adapt: update the thresholds by Eq. (1) after every `window` finished episodes, with
+            `band` (lower, upper) or else the band of the spec's first phase in `mode`.
+        thresholds: start from these thresholds (by category name) instead of the initial
+            ones, e.g. a trained run's final thresholds.
         """
-        self.spec = spec if isinstance(spec, ExperimentSpec) else load_spec(spec)
-        task = self.spec.env
-        if getattr(task, "kind", "flocking") != "pettingzoo":
-            raise ValueError("the spec's env is the flocking task; name a PettingZoo task")
-        if self.spec.shield.kind != "dynamic":
-            raise ValueError(
-                f"the spec's shield is {self.spec.shield.kind!r}; ShieldedParallelEnv applies a "
-                "dynamic shield (shield.kind: dynamic)"
-            )
         if mode not in ("intervene", "terminate"):
             raise ValueError(f"mode must be 'intervene' or 'terminate', got {mode!r}")
-        _check_matches(env, task)
+        if spec is not None:
+            given = [
+                name
+                for name, value in (
+                    ("categories", categories), ("backup", backup),
+                    ("backup_settings", backup_settings), ("observation", observation),
+                    ("constants", constants), ("motion", motion), ("outcomes", outcomes),
+                )
+                if value is not None
+            ]  # fmt: skip
+            if given:
+                raise ValueError(
+                    f"give a spec or the shield's parts, not both (also given: {', '.join(given)})"
+                )
+            self.spec = spec if isinstance(spec, ExperimentSpec) else load_spec(spec)
+            parts = parts_from_spec(env, self.spec)
+        else:
+            self.spec = None
+            parts = parts_from_python(
+                env, categories, backup, backup_settings, observation, constants, motion,
+                action_map, outcomes, window, termination_penalty,
+            )  # fmt: skip
         self.env = env
-        self.task = task
         self.mode = mode
-        self.shield = DynamicShield.from_spec(self.spec.shield, task)
-        self.action_map = task.action_map_object()
-        self.controller = _controller(self.spec.shield, thresholds)
-        self.band = _band(self.spec, mode, band) if adapt else None
+        self.categories = parts.categories
+        self.shield = DynamicShield(
+            [(c.name, c.metric) for c in parts.categories], parts.backup, parts.backup_settings,
+            parts.context, events=[c.counted_event for c in parts.categories],
+        )  # fmt: skip
+        self.action_map = parts.action_map
+        self.controller = controller_for(parts.categories, parts.window, thresholds)
+        self.termination_penalty = float(parts.termination_penalty)
+        self._outcomes = parts.outcomes
+        if adapt and parts.outcomes is None:
+            raise ValueError("adapt=True counts the task's unsafety events: pass outcomes=")
+        self.band = band_for(parts.bands, mode, band) if adapt else None
         self.adapt = adapt
         self.possible_agents = list(env.possible_agents)
         self.observation_spaces = {a: env.observation_space(a) for a in self.possible_agents}
@@ -93,12 +149,15 @@ class ShieldedParallelEnv(ParallelEnv):
         self.metadata = {**getattr(env, "metadata", {}), "name": _name(env)}
         self.render_mode = getattr(env, "render_mode", None)
         self._names = self.shield.names
-        self._events = [c.event for c in self.spec.shield.categories]
+        self._events = list(self.shield.events)
         self._observations: np.ndarray | None = None  # (1, n, D) the last observations
         self._last_returned: dict[str, Any] = {}
+        self._last_infos: dict[str, Any] = {}
         self._episode_unsafe = np.zeros(len(self._names), dtype=bool)
         self._ended_by_shield = False
         self._thresholds = self.controller.thresholds
+        self.overridden_actions = 0  # agent-steps whose action the backup replaced, so far
+        self.terminations = 0  # episodes the shield ended, so far
 
     # -- the ParallelEnv interface ----------------------------------------------------------
     @property
@@ -123,6 +182,7 @@ class ShieldedParallelEnv(ParallelEnv):
         observations, infos = self.env.reset(seed=seed, options=options)
         self._observations = self._stack(observations)
         self._last_returned = observations
+        self._last_infos = infos
         self._episode_unsafe[:] = False
         self._ended_by_shield = False
         return observations, infos
@@ -142,9 +202,11 @@ class ShieldedParallelEnv(ParallelEnv):
         forces = self.action_map.to_force(proposed)
         decision = self.shield.apply(self._observations, forces, self._thresholds, self.mode)
         if decision.terminate[0]:
+            self.terminations += 1
             return self._terminate(live, decision.unsafe[0])
         applied = dict(actions)
         overridden = decision.overridden[0]
+        self.overridden_actions += int(overridden.sum())
         if overridden.any():
             backup = self.action_map.to_action(decision.actions[0])
             for i in np.flatnonzero(overridden):
@@ -154,6 +216,7 @@ class ShieldedParallelEnv(ParallelEnv):
         before = self._observations
         self._observations = self._stack(observations)
         self._last_returned = observations
+        self._last_infos = infos
         flags, judged = overridden.tolist(), decision.unsafe[0].tolist()
         infos = {
             agent: {**infos[agent], SHIELD_INFO: self._report(flags[i], judged[i])}
@@ -193,7 +256,8 @@ class ShieldedParallelEnv(ParallelEnv):
         if agent in actions:
             return actions[agent]
         # A finished agent's stand-in (never applied): the zero force.
-        return self.action_map.to_action(np.zeros(2)).astype(self.action_spaces[agent].dtype)
+        zero = np.zeros(self.shield.context.action_dim)
+        return self.action_map.to_action(zero).astype(self.action_spaces[agent].dtype)
 
     def _report(self, overridden: bool, unsafe: list[bool], terminated: bool = False) -> dict:
         judged = ()
@@ -205,9 +269,15 @@ class ShieldedParallelEnv(ParallelEnv):
         """Terminate mode: the episode ends before the unsafe actions are applied."""
         self._ended_by_shield = True
         agents = self.possible_agents
-        penalty = -float(self.spec.shield.termination_penalty)
+        penalty = -self.termination_penalty
         judged = unsafe.tolist()
-        infos = {a: {SHIELD_INFO: self._report(False, judged[agents.index(a)], True)} for a in live}
+        infos = {
+            a: {
+                **self._last_infos.get(a, {}),
+                SHIELD_INFO: self._report(False, judged[agents.index(a)], True),
+            }
+            for a in live
+        }
         if self.adapt:
             self._record_episode()
         return (
@@ -219,8 +289,13 @@ class ShieldedParallelEnv(ParallelEnv):
         )
 
     def _count(self, before: np.ndarray, infos, terminations, truncations) -> None:
-        outcomes = self.task.step_outcomes(before, self._observations, [infos])
+        outcomes = self._outcomes(before, self._observations, [infos])  # type: ignore[misc]
         for c, event in enumerate(self._events):
+            if event not in outcomes.events:
+                raise KeyError(
+                    f"category {self._names[c]!r} counts the event {event!r}, which the outcome "
+                    f"function does not report; it reports {', '.join(outcomes.events)}"
+                )
             self._episode_unsafe[c] |= bool(outcomes.events[event][0].any())
         ended = [a for a in infos if terminations.get(a) or truncations.get(a)]
         if ended and not self.env.agents:
@@ -231,57 +306,6 @@ class ShieldedParallelEnv(ParallelEnv):
         self.controller.record(self._episode_unsafe[None].copy(), lower, upper)
         self._thresholds = self.controller.thresholds
         self._episode_unsafe[:] = False
-
-
-def _check_matches(env: ParallelEnv, task: Any) -> None:
-    """The environment must be the task the spec describes (the agents, the spaces' shapes)."""
-    agents = tuple(env.possible_agents)
-    if agents != task.task.agents:
-        raise ValueError(
-            f"the environment's agents {list(agents)} are not the spec's task's "
-            f"{list(task.task.agents)}"
-        )
-    for agent in agents:
-        observation = tuple(env.observation_space(agent).shape)
-        action = tuple(env.action_space(agent).shape)
-        if observation != (task.obs_dim,) or action != task.task.action_shape:
-            raise ValueError(
-                f"{agent} observes {observation} and acts {action}; the spec's task observes "
-                f"{(task.obs_dim,)} and acts {task.task.action_shape}"
-            )
-
-
-def _controller(shield_spec: Any, thresholds: Mapping[str, float] | None) -> ThresholdController:
-    controller = ThresholdController.from_spec(shield_spec)
-    if not thresholds:
-        return controller
-    unknown = sorted(set(thresholds) - set(controller.names))
-    if unknown:
-        raise ValueError(
-            f"no category {', '.join(unknown)}; the spec's are {', '.join(controller.names)}"
-        )
-    categories = shield_spec.categories
-    return ThresholdController(
-        names=controller.names,
-        initial=[thresholds.get(c.name, c.threshold.initial) for c in categories],
-        delta=controller.delta,
-        window=controller.window,
-        minimum=controller.minimum,
-        maximum=controller.maximum,
-    )
-
-
-def _band(spec: ExperimentSpec, mode: str, band: tuple[float, float] | None) -> tuple[float, float]:
-    if band is not None:
-        lower, upper = (float(edge) for edge in band)
-        check_band(lower, upper)
-        return lower, upper
-    for phase in spec.schedule:
-        if phase.mode == mode and phase.band is not None:
-            return float(phase.band.lower), float(phase.band.upper)
-    raise ValueError(
-        f"adapt=True needs a band: the spec has no {mode} phase with one; pass band=(lower, upper)"
-    )
 
 
 def _name(env: Any) -> str:

@@ -18,6 +18,7 @@ class ShieldContext:
     dt, damping, sensitivity, mass, max_speed: the motion model of design §2 (or the task's).
     action_low, action_high: the action (force) bounds; the environment clips actions to them,
         so metrics clip too before predicting the displacement.
+    action_dim: A, the size of an agent's action (force) that metrics and backups receive.
     """
 
     layout: Layout
@@ -28,6 +29,7 @@ class ShieldContext:
     max_speed: float = 1.0
     action_low: float = -1.0
     action_high: float = 1.0
+    action_dim: int = 2
 
     @classmethod
     def from_env_spec(cls, env_spec: Any) -> ShieldContext:

@@ -7,13 +7,13 @@
 then clamped to [minimum, maximum] where they are set (design §4).  A higher unsafety rate can only
 raise the threshold (tighten the shield), so the result is non-decreasing in the rate.
 
-`ThresholdController` keeps, per category, the current threshold. `close_window` applies
-Eq. (1) to a window's rates; the trainer calls it at the window ends of its window clock
-(dsmarl.core.window_clock), with the rates of the window's statistics. Used on its own, `record`
-counts the real unsafeties (collisions, not threshold judgements) of finished episodes fed in the
-order they finished, in batches of any size, cut at window ends by the controller's own clock, so
-each episode counts toward the window it finished in; the band used is the one in force for the
-episode that closes the window.
+`ThresholdController` keeps, per category, the current threshold. Its one windowing API,
+`record`, counts the real unsafeties (collisions, not threshold judgements) of finished episodes
+fed in the order they finished, in batches of any size, cut at window ends by the controller's
+own clock (dsmarl.core.window_clock), so each episode counts toward the window it finished in,
+and applies Eq. (1) at every window end with the band in force for the episode that closes the
+window. The trainer feeds it the pieces its own window clock cuts (so both close together) and
+`ShieldedParallelEnv` each finished episode.
 """
 
 from __future__ import annotations
@@ -208,26 +208,23 @@ class ThresholdController:
                     edges = (None, None) if band is None else (band.lower, band.upper)
                 else:
                     edges = (_band_at(lower, piece.stop - 1), _band_at(upper, piece.stop - 1))
-                closed.append(self.close_window(self._counts / self.window, *edges))
+                closed.append(self._close_window(self._counts / self.window, *edges))
                 self._counts[:] = 0
         return closed
 
-    def close_window(
-        self,
-        rates: np.ndarray,
-        lower: float | None,
-        upper: float | None,
-        *,
-        episodes: int | None = None,
-    ) -> WindowUpdate:
-        """Apply Eq. (1) to each category at the close of a window with these unsafety rates.
+    def resume_window(self, open_window_unsafe: np.ndarray) -> None:
+        """Take the open window's episodes so far (E, C) as counted, the thresholds and the
+        episode count as they are: for a checkpoint whose controller kept no window of its own."""
+        flags = np.asarray(open_window_unsafe, dtype=bool).reshape(-1, len(self.names))
+        self._counts = flags.sum(axis=0).astype(np.int64)
+        self.episodes += flags.shape[0]
+        self._clock.load_state_dict(
+            {"window": self.window, "filled": flags.shape[0], "episodes": self.episodes}
+        )
 
-        rates: (C,) N_unsafe_m / N over the window. lower, upper: the band (None: keep the
-        thresholds, log the rates). episodes: finished episodes counted once this window is in
-        (default: what `record` counted).
-        """
-        if episodes is not None:
-            self.episodes = int(episodes)
+    def _close_window(self, rates: np.ndarray, lower: float | None, upper: float | None):
+        """Eq. (1) for each category at the close of a window with these unsafety rates (C,);
+        lower, upper None: keep the thresholds, log the rates."""
         rates = np.asarray(rates, dtype=np.float64)
         before = self._thresholds.copy()
         if lower is not None and upper is not None:

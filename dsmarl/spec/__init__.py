@@ -12,9 +12,13 @@ from pathlib import Path
 from dsmarl.core.registry import (
     backup_policies,
     metrics,
+    register_action_map,
     register_backup_policy,
+    register_measures,
     register_metric,
+    register_outcomes,
 )
+from dsmarl.spec.action_maps import ActionMap
 from dsmarl.spec.env import EnvSpec, RewardSpec
 from dsmarl.spec.errors import SpecError, SpecIssue
 from dsmarl.spec.experiment import (
@@ -26,7 +30,7 @@ from dsmarl.spec.experiment import (
     PhaseSpec,
 )
 from dsmarl.spec.learner import LearnerSpec, NoiseSpec
-from dsmarl.spec.pettingzoo_env import spec_directory
+from dsmarl.spec.pettingzoo_env import StepOutcomes, spec_directory
 from dsmarl.spec.plugins import import_plugins, refuse_untrusted_factory, resolve_plugin_files
 from dsmarl.spec.shield import BackupSpec, CategorySpec, SailrSpec, ShieldSpec, ThresholdSpec
 from dsmarl.spec.yaml_io import (
@@ -39,6 +43,7 @@ from dsmarl.spec.yaml_io import (
 
 __all__ = [
     "SPEC_VERSION",
+    "ActionMap",
     "BackupSpec",
     "BandSpec",
     "CategorySpec",
@@ -54,14 +59,18 @@ __all__ = [
     "ShieldSpec",
     "SpecError",
     "SpecIssue",
+    "StepOutcomes",
     "ThresholdSpec",
     "backup_policies",
     "dump_spec",
     "load_spec",
     "load_spec_text",
     "metrics",
+    "register_action_map",
     "register_backup_policy",
+    "register_measures",
     "register_metric",
+    "register_outcomes",
     "spec_schema",
 ]
 

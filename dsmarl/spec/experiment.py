@@ -261,7 +261,7 @@ class ExperimentSpec(SpecModel):
     def numbers_only(self) -> ExperimentSpec:
         """This spec without what changes no number: its `name` (a label), its `logging` (when
         checkpoints come, TensorBoard), a deprecated `learner.device` (the device is the run's),
-        where its plugin files lie (their content counts), and
+        where its plugin and factory files lie (their content counts), and
         SAILR's settings where the shield is not SAILR's (a resolved spec records them for every
         kind)."""
         from dsmarl.spec.plugins import identity
@@ -276,4 +276,7 @@ class ExperimentSpec(SpecModel):
         }
         if self.shield.kind != "sailr":
             update["shield"] = self.shield.model_copy(update={"sailr": SailrSpec()})
+        where, sep, name = getattr(self.env, "factory", "").rpartition(":")
+        if sep and where.endswith(".py"):  # a factory file: its content counts, not its place
+            update["env"] = self.env.model_copy(update={"factory": f"{identity(where)}:{name}"})
         return self.model_copy(update=update)

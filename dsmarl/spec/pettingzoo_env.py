@@ -56,6 +56,7 @@ from dsmarl.spec.pettingzoo_probe import (
     probe_task,
     resolve_factory,
 )
+from dsmarl.spec.plugins import identity
 
 __all__ = [
     "PROBE_STEPS",
@@ -169,6 +170,11 @@ class OutcomesSpec(SpecModel):
         return tuple(self.events)
 
 
+# (factory module or file content hash, callable) -> the callable validation built the task with, in this
+# process (a spec sent to a worker process resolves its factory there)
+_VALIDATED_FACTORIES: dict[tuple[str, str], Callable[..., Any]] = {}
+
+
 class PettingZooEnvSpec(SpecModel):
     """A PettingZoo ParallelEnv as the task: Box spaces, every agent alive the whole episode."""
 
@@ -190,8 +196,8 @@ class PettingZooEnvSpec(SpecModel):
         min_length=1,
         description=(
             "Named slices [start, stop) of every agent's observation that metrics, backups and "
-            "outcome functions read (velocity and position: 2 entries; others: the other "
-            "agents' relative positions, 2 per agent)."
+            "outcome functions read (velocity and position: A entries, A the size of the "
+            "force; others: the other agents' relative positions, A per agent)."
         ),
     )
     constants: dict[str, float] = Field(
@@ -199,7 +205,10 @@ class PettingZooEnvSpec(SpecModel):
         description="Constants of the task that metrics, backups and outcomes read (layout.constants).",
     )
     action_map: str = Field(
-        description="Registered action map: how a 2-D force maps onto the environment's actions."
+        description=(
+            "Registered action map: how the learners' and the shield's force (A numbers per "
+            "agent) maps onto the environment's actions; force: the action is the force."
+        )
     )
     motion: MotionSpec = Field(description="The agent's motion model.")
     outcomes: OutcomesSpec = Field(description="Real unsafety events and success.")
@@ -214,6 +223,7 @@ class PettingZooEnvSpec(SpecModel):
 
     _task: TaskShape | None = PrivateAttr(None)
     _layout: SliceLayout | None = PrivateAttr(None)
+    _factory_key: tuple[str, str] | None = PrivateAttr(None)
 
     @field_validator("factory")
     @classmethod
@@ -250,8 +260,17 @@ class PettingZooEnvSpec(SpecModel):
             task = probe_task(self.factory, self.kwargs, action_maps.get(self.action_map))
         except ProbeError as error:
             raise located(error.field, error.message) from None
-        check_slices(self.observation, task)
+        check_slices(
+            self.observation,
+            task,
+            action_maps.get(self.action_map).force_dim_for(task.action_shape),
+        )
         self._task = task
+        # every copy is built by the callable validation probed, even if its file has changed
+        # since (a file's module is named by its content)
+        where, _, name = self.factory.rpartition(":")
+        self._factory_key = (identity(where), name)  # the same for a run's copy of the file
+        _VALIDATED_FACTORIES[self._factory_key] = resolve_factory(self.factory)
         self._layout = SliceLayout.of(
             len(task.agents), task.obs_dim, self.observation, self.constants
         )
@@ -270,6 +289,11 @@ class PettingZooEnvSpec(SpecModel):
     @property
     def obs_dim(self) -> int:
         return self.task.obs_dim
+
+    @property
+    def action_dim(self) -> int:
+        """A: the size of the force the learners act in and the shield judges."""
+        return self.action_map_object().force_dim_for(self.task.action_shape)
 
     @property
     def events(self) -> tuple[str, ...]:
@@ -296,7 +320,8 @@ class PettingZooEnvSpec(SpecModel):
 
     def make_env(self) -> Any:
         """A new environment from the factory and its kwargs."""
-        return resolve_factory(self.factory)(**self.kwargs)
+        factory = _VALIDATED_FACTORIES.get(self._factory_key) or resolve_factory(self.factory)
+        return factory(**self.kwargs)
 
     def shield_context_fields(self) -> dict[str, Any]:
         """The fields of a `dsmarl.shield.ShieldContext` for this task."""
@@ -311,6 +336,7 @@ class PettingZooEnvSpec(SpecModel):
             "max_speed": math.inf if motion.max_speed is None else float(motion.max_speed),
             "action_low": -bound,
             "action_high": bound,
+            "action_dim": self.action_dim,
         }
 
     def step_outcomes(

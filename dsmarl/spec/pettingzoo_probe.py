@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from dsmarl.spec.errors import located
-from dsmarl.spec.plugins import FACTORY_PREFIX, import_file
+from dsmarl.spec.plugins import import_file
 
 PROBE_STEPS = 10_000  # validation checks at most this many steps of its one episode
 
@@ -53,7 +53,9 @@ def resolve_factory(target: str) -> Callable[..., Any]:
         )
     try:
         if where.endswith(".py"):
-            module = import_file(Path(where).resolve(), prefix=FACTORY_PREFIX)
+            # one module per file and content, as for plugins: a file that is both the
+            # factory and a plugin runs once
+            module = import_file(Path(where).resolve())
         else:
             module = importlib.import_module(where)
     except Exception as error:  # the module's own error is the user's to see
@@ -174,8 +176,12 @@ def _play_one_episode(env: Any, agents: tuple[str, ...]) -> int:
     return PROBE_STEPS
 
 
-def check_slices(observation: Mapping[str, tuple[int, int]], task: TaskShape) -> None:
-    width = {"velocity": 2, "position": 2, "others": 2 * (len(task.agents) - 1)}
+def check_slices(
+    observation: Mapping[str, tuple[int, int]], task: TaskShape, dims: int = 2
+) -> None:
+    """The slices lie in the observation; velocity, position and others hold `dims` numbers per
+    vector (the size of the force, A: the motion the metrics predict is A-dimensional)."""
+    width = {"velocity": dims, "position": dims, "others": dims * (len(task.agents) - 1)}
     for name, (start, stop) in observation.items():
         if not 0 <= start < stop <= task.obs_dim:
             raise located(

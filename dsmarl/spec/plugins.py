@@ -115,9 +115,6 @@ def import_plugins(
             ) from None
 
 
-FACTORY_PREFIX = "dsmarl_factory"  # module names of env factory files (spec/pettingzoo_probe.py)
-
-
 def refuse_untrusted_factory(env: Any, source: str, marks: dict, base_dir: Path) -> None:
     """A run directory's spec (trusted=False): a PettingZoo task's factory file runs code when
     validation builds the environment, so it needs the trust a plugin file does, unless it has
@@ -127,7 +124,7 @@ def refuse_untrusted_factory(env: Any, source: str, marks: dict, base_dir: Path)
     where = env["factory"].rpartition(":")[0]
     if not is_file_plugin(where):
         return
-    if _imported(str((base_dir / where).resolve()), FACTORY_PREFIX):
+    if _imported(str((base_dir / where).resolve())):
         return
     raise error_at(
         source, marks, ("env", "factory"),

@@ -96,9 +96,9 @@ class SailrSpec(SpecModel):
     """SAILR's advantage-based intervention (Wagener et al. 2021; design §7)."""
 
     eta: float = Field(
-        0.03,
+        0.1,
         ge=0,
-        description="Intervene when Q_c(o, a) - Q_c(o, backup(o)) > eta (0.03: chosen by the rule of reproduce/sailr-eta.yaml; design §7).",
+        description="Intervene when Q_c(o, a) - Q_c(o, backup(o)) > eta (0.1: chosen by the rule of reproduce/sailr-eta.yaml; design §7).",
     )
     cost_gamma: float = Field(0.95, gt=0, lt=1, description="Discount of the cost critic.")
     cost_lr: float = Field(1e-3, gt=0, description="Adam learning rate of the cost critic.")

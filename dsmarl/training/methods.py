@@ -44,7 +44,7 @@ if TYPE_CHECKING:  # torch loads only where a learner is built (`spec validate` 
 
 @dataclass(frozen=True)
 class Filtered:
-    applied: np.ndarray  # (B, n, 2) actions the environment applies
+    applied: np.ndarray  # (B, n, A) actions the environment applies
     terminate: np.ndarray | None  # (B,) environments the shield ends before acting, or None
     overridden: np.ndarray  # (B, n) agents whose action was replaced by the backup
     unsafe: np.ndarray | None = None  # (B, n, C) the dynamic shield's verdict per category
@@ -336,11 +336,11 @@ def build_learner(
     spec: ExperimentSpec, env: Any, method: PlainMethod, device: str = "cpu"
 ) -> MATD3:
     """MADDPG or MATD3 (spec.learner's settings) on `device` for a vectorised environment
-    `env` (dsmarl.envs.make_vec_env): its agents, observation size and force bounds."""
+    `env` (dsmarl.envs.make_vec_env): its agents, observation and action sizes and force bounds."""
     from dsmarl.learners import learner_class
 
     return learner_class(spec.learner)(
-        spec.learner, env.n_agents, env.obs_dim, action_dim=2,
+        spec.learner, env.n_agents, env.obs_dim, action_dim=env.action_dim,
         action_low=env.action_low, action_high=env.action_high, seed=spec.seed, device=device,
     )  # fmt: skip
 

@@ -54,8 +54,8 @@ class Trainer:
         self.method.bind(self.learner)
         self.controller = self.method.threshold_controller()
         self.buffer = ReplayBuffer(
-            spec.learner.buffer_size, self.env.n_agents, self.env.obs_dim, 2,
-            extra_fields=self.method.replay_fields(self.env.n_agents, 2),
+            spec.learner.buffer_size, self.env.n_agents, self.env.obs_dim, self.env.action_dim,
+            extra_fields=self.method.replay_fields(self.env.n_agents, self.env.action_dim),
         )  # fmt: skip
         # Replay sampling has its own stream, apart from the learner's noise and the envs'.
         self.rng = np.random.default_rng(np.random.SeedSequence([spec.seed, 0x5A3B]))
@@ -135,12 +135,21 @@ class Trainer:
         self._count(finished)
         rows = []
         for piece in self.clock.cut(counted.size):
-            self.windows.add_episodes(
-                {name: values[piece.slice] for name, values in finished.items()}
-            )
+            episodes = {name: values[piece.slice] for name, values in finished.items()}
+            self.windows.add_episodes(episodes)
+            if self.controller is not None:
+                # Eq. (1) counts each category's real unsafety events; a window answers to the
+                # band of the phase of the episode that closes it (the controller's clock cuts
+                # where the trainer's does: both count finished episodes in order).
+                self.controller.record(self._category_flags(episodes), band_of=self.timeline.band)
             if piece.closes:
                 rows.append(self._close_window(piece.episodes))
         return rows
+
+    def _category_flags(self, episodes: dict[str, np.ndarray]) -> np.ndarray:
+        """(E, C): did episode e have a real unsafety of category c's event?"""
+        categories = self.spec.shield.categories
+        return np.stack([episodes[f"unsafe_{c.event}"] for c in categories], axis=1)
 
     def _count(self, finished: dict[str, np.ndarray]) -> None:
         self.counters.episodes += finished["success"].size
@@ -153,12 +162,6 @@ class Trainer:
         summary = self.windows.close()
         self.counters.windows += 1
         phase = int(self.timeline.phase_index(episodes - 1))
-        if self.controller is not None:
-            # A window answers to the band of the phase of the episode that closes it.
-            band = self.timeline.band(episodes - 1)
-            rates = [summary[f"unsafety_rate_{c.event}"] for c in self.spec.shield.categories]
-            edges = (None, None) if band is None else (band.lower, band.upper)
-            self.controller.close_window(np.array(rates), *edges, episodes=episodes)
         row = {
             "window": self.counters.windows,
             "episodes": episodes,
@@ -270,6 +273,10 @@ class Trainer:
             "episodes": self.counters.episodes,
         }
         self.clock.load_state_dict(clock)
+        if self.controller is not None and self.controller.pending != self.clock.filled:
+            # A checkpoint of a release whose controller kept no open window of its own: its
+            # counts are the open window's episodes, which the window statistics hold.
+            self.controller.resume_window(self._category_flags(self.windows.open_episodes()))
         self.rng.bit_generator.state = state["rng"]
         torch.set_rng_state(state["torch_rng"])
         self.observations = np.asarray(state["observations"]).copy()

@@ -41,6 +41,10 @@ class WindowStats:
         for name in (*episode_fields(self.events, self.outcomes), "episode_return"):
             self.episodes.setdefault(name, []).append(finished[name])
 
+    def open_episodes(self) -> dict[str, np.ndarray]:
+        """The open window's episodes so far, each field concatenated."""
+        return {name: np.concatenate(parts) for name, parts in self.episodes.items()}
+
     def close(self) -> dict[str, Any]:
         """The open window's summary (its rates, counts and mean losses); opens the next."""
         e = {name: np.concatenate(parts) for name, parts in self.episodes.items()}

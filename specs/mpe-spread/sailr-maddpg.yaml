@@ -1,5 +1,6 @@
 # SAILR-MADDPG on MPE's simple_spread (N = 3, continuous actions; design §15): SAILR's cost-advantage
-# rule (eta 0.03, design §7) with the repulsive backup in MPE's action encoding.
+# rule with the repulsive backup in MPE's action encoding, at eta 0.03 (the fair-SAILR rule of
+# design §7 runs on the flocking task only, where it chooses 0.1).
 # 60,000 episodes of 25 steps, openai/maddpg's budget for cooperative navigation
 # (reproduce/mpe-spread.yaml).
 spec_version: 1
@@ -45,6 +46,7 @@ learner:
   noise: {decay_episodes: 30000}
 shield:
   kind: sailr
+  sailr: {eta: 0.03}
   categories:
     - name: cross
       metric: mpe_agent_clearance

@@ -164,7 +164,7 @@ BAD_MPE = [
         "action_map: force",
         10,
         "env.action_map",
-        "shape (2,)",
+        "actions in [-1.0, 1.0]",
     ),
     (
         "outcomes",

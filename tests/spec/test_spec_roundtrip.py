@@ -211,12 +211,12 @@ def test_schema_is_json_schema_with_a_description_on_every_field():
 def test_a_renamed_spec_is_the_same_experiment_and_another_eta_is_not():
     """A reused run's name may differ from the row's spec; a setting that changes numbers may not."""
     spec = load_spec(Path(__file__).resolve().parents[2] / "specs/flocking/sailr-maddpg.yaml")
-    renamed = spec.model_copy(update={"name": "sailr-maddpg-eta0.1"})
+    renamed = spec.model_copy(update={"name": "sailr-maddpg-eta0.03"})
     assert renamed != spec and renamed.same_experiment(spec) and spec.same_experiment(renamed)
     other_eta = spec.model_copy(
         update={
             "shield": spec.shield.model_copy(
-                update={"sailr": spec.shield.sailr.model_copy(update={"eta": 0.1})}
+                update={"sailr": spec.shield.sailr.model_copy(update={"eta": 0.03})}
             )
         }
     )
@@ -231,7 +231,7 @@ def test_sailrs_settings_change_no_number_of_another_method():
     old_eta = spec.model_copy(
         update={
             "shield": spec.shield.model_copy(
-                update={"sailr": spec.shield.sailr.model_copy(update={"eta": 0.1})}
+                update={"sailr": spec.shield.sailr.model_copy(update={"eta": 0.03})}
             )
         }
     )

@@ -53,3 +53,36 @@ def tiny_reference(tmp_path_factory) -> Path:
     run = tmp_path_factory.mktemp("tiny-reference") / "run"
     train(load_spec(HERE / "tiny-ds.yaml"), run, threads=1)
     return run
+
+
+@pytest.fixture
+def killed_mid_episode(monkeypatch, numbers):
+    """`killed_mid_episode(spec_path, run, reference)`: train into `run` until SIGTERM lands once
+    5 windows have closed, inside an open window, with every copy of a PettingZoo task
+    mid-episode; check the checkpoint is there; resume; the numbers must be the reference's."""
+    import os
+    import signal
+
+    from dsmarl.training import train
+    from dsmarl.training.run_dir import RunDir
+    from dsmarl.training.stop_signals import RunInterrupted
+    from dsmarl.training.trainer import Trainer
+
+    def check(spec_path: Path, run: Path, reference: Path) -> None:
+        step = Trainer.step
+
+        def step_then_signal(self: Trainer):
+            rows = step(self)
+            if self.counters.windows == 5 and self.clock.filled > 0 and self.env._steps.min() > 0:
+                os.kill(os.getpid(), signal.SIGTERM)
+            return rows
+
+        monkeypatch.setattr(Trainer, "step", step_then_signal)
+        with pytest.raises(RunInterrupted):
+            train(load_spec(spec_path), run, threads=1)
+        assert RunDir(run).checkpoints.load_latest()["env"]["steps"].min() > 0  # mid-episode
+        monkeypatch.undo()
+        train(load_spec(spec_path), run, resume=True, threads=1)
+        assert numbers(run) == numbers(reference)
+
+    return check

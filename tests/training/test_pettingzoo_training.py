@@ -17,8 +17,6 @@ from dsmarl.cli import app
 from dsmarl.spec import load_spec
 from dsmarl.training import train
 from dsmarl.training.run_dir import RunDir
-from dsmarl.training.stop_signals import RunInterrupted
-from dsmarl.training.trainer import Trainer
 
 pytest.importorskip("mpe2")
 # Every test here trains on MPE (a few seconds each): the full suite runs them.
@@ -57,27 +55,11 @@ def test_a_pettingzoo_run_trains_both_phases_and_adapts_its_threshold(mpe_refere
 
 
 def test_a_signal_mid_episode_then_resume_gives_the_uninterrupted_numbers(
-    mpe_reference: Path, numbers, tmp_path: Path, monkeypatch
+    mpe_reference: Path, killed_mid_episode, tmp_path: Path
 ):
     """The checkpoint lands mid-episode in every copy: resume replays each copy's actions from
     its episode's seed (VecParallelEnv.set_state)."""
-    step = Trainer.step
-
-    def step_then_signal(self: Trainer):
-        rows = step(self)
-        if self.counters.windows == 5 and self.clock.filled > 0 and self.env._steps.min() > 0:
-            os.kill(os.getpid(), signal.SIGTERM)
-        return rows
-
-    monkeypatch.setattr(Trainer, "step", step_then_signal)
-    run = tmp_path / "run"
-    with pytest.raises(RunInterrupted):
-        train(load_spec(TINY_MPE), run, threads=1)
-    state = RunDir(run).checkpoints.load_latest()
-    assert state["env"]["steps"].min() > 0  # every copy mid-episode
-    monkeypatch.undo()
-    train(load_spec(TINY_MPE), run, resume=True, threads=1)
-    assert numbers(run) == numbers(mpe_reference)
+    killed_mid_episode(TINY_MPE, tmp_path / "run", mpe_reference)
 
 
 def test_sigkill_then_resume_gives_the_uninterrupted_numbers(

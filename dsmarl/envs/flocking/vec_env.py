@@ -75,6 +75,7 @@ class VecFlockingEnv:
         self.n_agents = n = spec.n_agents
         self.layout = ObservationLayout.for_task(n, spec.n_rays)
         self.obs_dim = self.layout.obs_dim
+        self.action_dim = 2  # a planar force (fx, fy)
         self.action_low = np.full(2, -spec.max_force)
         self.action_high = np.full(2, spec.max_force)
         self._params = K.pack_params(spec)

@@ -116,6 +116,7 @@ MPE_CONTINUOUS = ActionMap(
     force_bound=1.0,
     to_action=force_to_action,
     to_force=action_to_force,
+    force_dim=2,
 )
 action_maps.register("mpe_continuous")(MPE_CONTINUOUS)
 

@@ -225,6 +225,7 @@ class VecSpreadEnv:
         self.local_ratio = float(task.kwargs.get("local_ratio", 0.5))
         self.max_cycles = int(task.kwargs.get("max_cycles", 25))
         bound = float(task.action_map_object().force_bound)
+        self.action_dim = 2  # a planar force (fx, fy)
         self.action_low = np.full(2, -bound)
         self.action_high = np.full(2, bound)
         self._seed = int(seed)
