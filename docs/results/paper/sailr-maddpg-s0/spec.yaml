@@ -1,5 +1,5 @@
 spec_version: 1
-name: sailr-maddpg
+name: sailr-maddpg-eta0.1
 seed: 0
 threads: null
 plugins: []
@@ -72,7 +72,7 @@ shield:
   termination_penalty: 0.0
   intervene_stores: applied
   proposal_penalty: null
-  sailr: {eta: 0.03, cost_gamma: 0.95, cost_lr: 0.001, intervention_penalty: 10.0, backup_until_episode_end: false}
+  sailr: {eta: 0.1, cost_gamma: 0.95, cost_lr: 0.001, intervention_penalty: 10.0, backup_until_episode_end: false}
 schedule:
 - {mode: intervene, episodes: 100000, band: null}
 evaluation: {episodes: 1000, every_windows: 20, periodic_episodes: 100, final_thresholds: last, conservative_windows: 10,
