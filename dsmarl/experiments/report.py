@@ -29,6 +29,7 @@ from dsmarl.common.files import atomic_write_text, read_json, relative_path
 from dsmarl.experiments.claims import ClaimSample, judge_claims
 from dsmarl.experiments.recipe import COLUMNS, RecipeSpec
 from dsmarl.experiments.report_csv import CSV_COLUMNS, report_csv
+from dsmarl.experiments.report_curves import measure_curves
 from dsmarl.experiments.report_format import VERDICT_RULE, format_interval, report_markdown
 from dsmarl.experiments.report_model import (
     _EVAL_KEYS,
@@ -251,6 +252,10 @@ def collect(
     by_label = {row.label: row for row in [*rows, *extra_rows]}
     claims = _judge_claims(recipe, by_label, confidence)
     budget_settings = recipe.budgets[budget].model_dump() if budget in recipe.budgets else {}
+    finished = {
+        row.label: [(run.seed, Path(run.path)) for run in row.runs if run.status == "ok"]
+        for row in rows
+    }
     return Report(
         name=recipe.name,
         description=recipe.description,
@@ -262,6 +267,7 @@ def collect(
         rows=rows,
         extra_rows=extra_rows,
         claims=claims,
+        curves=measure_curves(recipe.measures, finished, confidence),
     )
 
 

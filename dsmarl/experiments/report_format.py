@@ -267,6 +267,38 @@ def _measures_section(report: Report) -> list[str]:
     return [*out, ""]
 
 
+def _curves_section(report: Report) -> list[str]:
+    """The task's measures during training, one table per measure (report.curves)."""
+    if not report.curves:
+        return []
+    out = [
+        "### The task's measures during training",
+        "",
+        "The greedy policy under its training-time shield at each periodic evaluation "
+        "(metrics.csv's eval_<measure>, over that evaluation's episodes), by episodes trained; "
+        "mean over seeds with its t-interval.",
+        "",
+    ]
+    for measure in dict.fromkeys(curve.measure for curve in report.curves):
+        curves = [curve for curve in report.curves if curve.measure == measure]
+        episodes = sorted({episode for curve in curves for episode in curve.episodes})
+        out += [
+            f"{measure}:",
+            "",
+            "| Algorithm | " + " | ".join(f"{episode:,}" for episode in episodes) + " |",
+            "|" + "---|" * (len(episodes) + 1),
+        ]
+        for curve in curves:
+            at = dict(zip(curve.episodes, curve.points, strict=True))
+            shown = [
+                format_interval(at[episode].interval) if episode in at else "n/a"
+                for episode in episodes
+            ]
+            out.append(f"| {_md_escape(curve.row)} | " + " | ".join(shown) + " |")
+        out.append("")
+    return out
+
+
 def _precision_section(report: Report) -> list[str]:
     """The shield's precision per category: of its unsafe verdicts, the share that would crash."""
     rows = [row for row in report.rows if any(c.startswith("precision_") for c in row.cells)]
@@ -388,6 +420,7 @@ def report_markdown(report: Report) -> str:
     out += _beyond_paper_section(report)
     out += _claims_section(report)
     out += _measures_section(report)
+    out += _curves_section(report)
     out += _precision_section(report)
     out += _runs_section(report)
     missing = missing_runs(report)

@@ -116,6 +116,17 @@ class ClaimResult:
 
 
 @dataclass
+class MeasureCurve:
+    """One row's task measure during training: the periodic greedy evaluations (metrics.csv's
+    eval_<measure>), one cell over seeds per evaluation point."""
+
+    row: str
+    measure: str
+    episodes: list[int]
+    points: list[Cell]
+
+
+@dataclass
 class Report:
     """Everything the report shows; `to_json()` holds all of it and `from_dict` reads it back."""
 
@@ -133,6 +144,7 @@ class Report:
     notes: list[str] = field(
         default_factory=list
     )  # free lines shown under the table (command, wall time)
+    curves: list[MeasureCurve] = field(default_factory=list)  # recipe.measures during training
 
     def to_dict(self) -> dict[str, Any]:
         data = asdict(self)
@@ -143,6 +155,11 @@ class Report:
                     row_data["cells"][column].update(
                         mean=cell.mean, diff=cell.diff, n_seeds=cell.n_seeds
                     )
+        if not self.curves:
+            del data["curves"]  # a report without task measures reads as it always has
+        for curve_data, curve in zip(data.get("curves", []), self.curves, strict=True):
+            for point_data, point in zip(curve_data["points"], curve.points, strict=True):
+                point_data.update(mean=point.mean, n_seeds=point.n_seeds)
         return data
 
     def to_json(self) -> str:
@@ -169,6 +186,7 @@ class Report:
             claims=[_claim_from_dict(claim) for claim in data["claims"]],
             report_version=data["report_version"],
             notes=list(data.get("notes", [])),
+            curves=[_curve_from_dict(curve) for curve in data.get("curves", [])],
         )
 
     def row(self, label: str) -> RowResult:
@@ -182,18 +200,29 @@ def _interval_or_none(data: dict[str, float] | None) -> Interval | None:
     return None if data is None else Interval.from_dict(data)
 
 
+def _cell_from_dict(cell: dict[str, Any]) -> Cell:
+    return Cell(
+        column=cell["column"],
+        seeds=list(cell["seeds"]),
+        values=[float(v) for v in cell["values"]],
+        expected=cell["expected"],
+        interval=_interval_or_none(cell["interval"]),
+        paper=cell["paper"],
+        beyond_paper=cell["beyond_paper"],
+    )
+
+
+def _curve_from_dict(data: dict[str, Any]) -> MeasureCurve:
+    return MeasureCurve(
+        row=data["row"],
+        measure=data["measure"],
+        episodes=[int(e) for e in data["episodes"]],
+        points=[_cell_from_dict(point) for point in data["points"]],
+    )
+
+
 def _row_from_dict(data: dict[str, Any]) -> RowResult:
-    cells = {}
-    for column, cell in data["cells"].items():
-        cells[column] = Cell(
-            column=cell["column"],
-            seeds=list(cell["seeds"]),
-            values=[float(v) for v in cell["values"]],
-            expected=cell["expected"],
-            interval=_interval_or_none(cell["interval"]),
-            paper=cell["paper"],
-            beyond_paper=cell["beyond_paper"],
-        )
+    cells = {column: _cell_from_dict(cell) for column, cell in data["cells"].items()}
     return RowResult(
         label=data["label"],
         kind=data["kind"],

@@ -374,3 +374,45 @@ def test_a_claim_on_a_column_the_recipe_does_not_have_is_refused(tmp_path):
     (tmp_path / "table1.yaml").write_text(text.replace("../specs/", str(ROOT / "specs") + "/"))
     with pytest.raises(Exception, match="unknown column 'occupied'"):
         load_recipe(tmp_path / "table1.yaml")
+
+
+def _with_periodic_measure(run: Path, values: dict[int, float]) -> None:
+    """Give a run's metrics.csv an eval_occupied_landmarks column: `values` by episodes."""
+    with open(run / "metrics.csv", newline="") as file:
+        rows = list(csv.DictReader(file))
+    columns = [*rows[0], "eval_occupied_landmarks"]
+    for row in rows:
+        row["eval_occupied_landmarks"] = values.get(int(row["episodes"]), "")
+    with open(run / "metrics.csv", "w", newline="") as file:
+        writer = csv.DictWriter(file, fieldnames=columns, lineterminator="\n")
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+def test_the_measures_during_training_are_the_periodic_evaluations_over_seeds(tiny_runs, tmp_path):
+    recipe = load_recipe(TABLE1).model_copy(update={"measures": ["occupied_landmarks"]})
+    runs = [_with_measures(run, tmp_path / str(i), {}) for i, run in enumerate(tiny_runs)]
+    with open(runs[0] / "metrics.csv", newline="") as file:
+        episodes = [int(row["episodes"]) for row in csv.DictReader(file)]
+    first, last = episodes[0], episodes[-1]
+    _with_periodic_measure(runs[0], {first: 0.5, last: 2.0})
+    _with_periodic_measure(runs[1], {last: 3.0})  # this seed did not evaluate at `first`
+    report = collect(recipe, {"DS-MADDPG": runs}, budget="smoke", seeds=[0, 1])
+
+    (curve,) = report.curves  # rows without runs, and mean_return, have no curve
+    assert (curve.row, curve.measure, curve.episodes) == (
+        "DS-MADDPG",
+        "occupied_landmarks",
+        [first, last],
+    )
+    early, late = curve.points
+    assert early.values == [0.5] and early.seeds == [0] and early.expected == 2
+    assert late.values == [2.0, 3.0] and late.interval == t_interval([2.0, 3.0])
+    markdown = report_markdown(report)
+    assert "### The task's measures during training" in markdown
+    assert f"| Algorithm | {first:,} | {last:,} |" in markdown
+    assert Report.from_dict(json.loads(report.to_json())).to_json() == report.to_json()
+
+
+def test_a_report_without_periodic_measures_has_no_curves_key(report):
+    assert report.curves == [] and "curves" not in json.loads(report.to_json())
