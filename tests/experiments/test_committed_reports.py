@@ -38,9 +38,18 @@ def _name(report_dir: Path) -> str:
     return f"{report_dir.parent.name}/{report_dir.name}"
 
 
+def _column_value(evaluation: dict, column: str) -> float:
+    """A column of a run's eval.json: one of the three rates, or a task measure (MPE's occupied
+    landmarks, say) of the final policy under its own shield."""
+    if column in COLUMNS:
+        return COLUMNS[column](evaluation)
+    shielded = evaluation["shielded"]
+    return shielded["mean_return"] if column == "mean_return" else shielded["measures"][column]
+
+
 def _seed_values(report_dir: Path, row: dict, column: str) -> list[float]:
     runs = [report_dir / run["path"] for run in row["runs"] if run["status"] == "ok"]
-    return [COLUMNS[column](json.loads((run / "eval.json").read_text())) for run in runs]
+    return [_column_value(json.loads((run / "eval.json").read_text()), column) for run in runs]
 
 
 def _cells():
