@@ -50,7 +50,7 @@ learner:
   target_noise: 0.2
   target_noise_clip: 0.5
   actor_preactivation_penalty: 0.0
-  device: cpu
+  device: null
 shield:
   kind: sailr
   categories:
@@ -71,7 +71,8 @@ shield:
   window: 50
   termination_penalty: 0.0
   intervene_stores: applied
-  sailr: {eta: 0.03, cost_gamma: 0.95, cost_lr: 0.001, intervention_penalty: 10.0, backup_until_episode_end: false}
+  proposal_penalty: null
+  sailr: {eta: 0.1, cost_gamma: 0.95, cost_lr: 0.001, intervention_penalty: 10.0, backup_until_episode_end: false}
 schedule:
 - {mode: intervene, episodes: 10000, band: null}
 evaluation: {episodes: 1000, every_windows: 20, periodic_episodes: 100, final_thresholds: last, conservative_windows: 10,
