@@ -51,6 +51,22 @@ rows:
     spec: ../specs/mpe-spread/ds-maddpg-stores-proposed.yaml
   - label: DS-MATD3 stores proposed
     spec: ../specs/mpe-spread/ds-matd3-stores-proposed.yaml
+  # The same rows under spec_version 1's reading of a stopped learner (design §5, what each
+  # method stores): an absorbing end with reward -c, thresholds stepped in floating point
+  - label: SAILR-MADDPG (absorbing at 0)
+    spec: ../specs/mpe-spread/absorbing/sailr-maddpg.yaml
+  - label: DS-MADDPG (absorbing at 0)
+    spec: ../specs/mpe-spread/absorbing/ds-maddpg.yaml
+  - label: only phase 1 (absorbing at 0)
+    spec: ../specs/mpe-spread/absorbing/ds-maddpg-only-phase1.yaml
+  - label: SAILR-MATD3 (absorbing at 0)
+    spec: ../specs/mpe-spread/absorbing/sailr-matd3.yaml
+  - label: DS-MATD3 (absorbing at 0)
+    spec: ../specs/mpe-spread/absorbing/ds-matd3.yaml
+  - label: DS-MADDPG stores proposed (absorbing at 0)
+    spec: ../specs/mpe-spread/absorbing/ds-maddpg-stores-proposed.yaml
+  - label: DS-MATD3 stores proposed (absorbing at 0)
+    spec: ../specs/mpe-spread/absorbing/ds-matd3-stores-proposed.yaml
 execution_shield_rows:
   - {label: MADDPG + execution shield, policy: MADDPG, shield: DS-MADDPG}
   - {label: MATD3 + execution shield, policy: MATD3, shield: DS-MATD3}

@@ -90,7 +90,51 @@ def _same_source(registered: Any, function: Any) -> bool:
     )
 
 
-metrics = Registry("safety metric", builtin=("obstacle_clearance", "agent_clearance"))
+class MetricRegistry(Registry):
+    """Safety metrics, each with the value at which its unsafety has happened (its contact value,
+    design §4): a number, a function of the task's spec (the flocking task's depends on the agent
+    radius), or None where the metric declares none. Eq. (1) keeps a threshold at or above it."""
+
+    def __init__(self, kind: str, builtin: tuple[str, ...] = ()) -> None:
+        super().__init__(kind, builtin)
+        self._contact: dict[str, float | Callable[[Any], float] | None] = {}
+
+    def register(
+        self,
+        name: str,
+        *,
+        replace: bool = False,
+        contact: float | Callable[[Any], float] | None = None,
+    ) -> Callable[[F], F]:
+        """Decorator: `@metrics.register("my_metric", contact=0.0)`; `contact` is the metric's
+        value at which the unsafety happens (None: it declares none)."""
+        register = super().register(name, replace=replace)
+
+        def decorator(function: F) -> F:
+            self._contact[name] = contact
+            return register(function)
+
+        return decorator
+
+    def register_builtin(
+        self, name: str, *, contact: float | Callable[[Any], float] | None = None
+    ) -> Callable[[F], F]:
+        register = super().register_builtin(name)
+
+        def decorator(function: F) -> F:
+            self._contact.setdefault(name, contact)
+            return register(function)
+
+        return decorator
+
+    def contact(self, name: str, task: Any) -> float | None:
+        """Metric `name`'s contact value on the task `task` (its env spec), or None."""
+        self.get(name)  # an unknown name fails as get() says
+        declared = self._contact.get(name)
+        return float(declared(task)) if callable(declared) else declared
+
+
+metrics = MetricRegistry("safety metric", builtin=("obstacle_clearance", "agent_clearance"))
 backup_policies = Registry("backup policy", builtin=("repulsive_field",))
 # A PettingZoo task's force <-> action conversion (`dsmarl.spec.action_maps.ActionMap` objects)
 # and its real unsafety events and success (`dsmarl.spec.pettingzoo_env`, design §15).

@@ -21,8 +21,8 @@ import numpy as np
 def credit_fields(
     n_agents: int, action_dim: int, *, masked: bool = False
 ) -> dict[str, tuple[tuple[int, ...], np.dtype]]:
-    """The per-agent fields of rows in which a shield overrode agents (design §5): each agent's
-    own action slot and absorption, and with `masked` the loss mask `learns`."""
+    """The per-agent fields of rows in which a shield overrode agents (design §5, credit): each
+    agent's own action slot and absorption, and with `masked` the loss mask `learns`."""
     fields = {
         "own_actions": ((n_agents, action_dim), np.dtype(np.float32)),
         "absorbed": ((n_agents,), np.dtype(np.bool_)),
@@ -30,6 +30,15 @@ def credit_fields(
     if masked:
         fields["learns"] = ((n_agents,), np.dtype(np.bool_))
     return fields
+
+
+def stop_fields(n_agents: int, action_dim: int) -> dict[str, tuple[tuple[int, ...], np.dtype]]:
+    """Rows stopped in place (a shield termination: the environment never stepped): the flag,
+    and the joint action with which the backup acts in the unsafe agents' place there."""
+    return {
+        "stopped": ((), np.dtype(np.bool_)),
+        "stop_actions": ((n_agents, action_dim), np.dtype(np.float32)),
+    }
 
 
 def cost_fields(n_agents: int, action_dim: int) -> dict[str, tuple[tuple[int, ...], np.dtype]]:

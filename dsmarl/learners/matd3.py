@@ -7,6 +7,10 @@ critics Q_ik(o, a) over all observations o = (o_1..o_n) and actions a = (a_1..a_
     a'_j  = clip(mu'_j(o'_j) + clip(eps, -c, c), low, high),   eps ~ N(0, target_noise^2)
     y_i   = r_i + gamma * (1 - d) * (1 - z_i) * min_k Q'_ik(o', a')
                                       d: terminal (not truncation); z_i: agent i's row absorbing
+    y_i   = r_i + gamma * min_k Q'_ik(o, s~)   on a row stopped in place (`stopped`): a shield
+                                      termination, where the environment never stepped; s~ is
+                                      its `stop_actions` smoothed as a' is (design §5, what each
+                                      method stores)
     L_Q   = sum_i sum_k mean_i (Q_ik(o, a_1..own_i..a_n) - y_i)^2
     every policy_delay critic steps:
     L_mu  = sum_i mean_i -Q_i1(o, a_1..mu_i(o_i)..a_n)        other agents' actions from the batch
@@ -26,8 +30,10 @@ Batch format (numpy arrays or tensors; B transitions, n agents, D obs dim, A act
                            proposal where absorbed, else the applied action
     absorbed (B, n) bool   agent i's row ends in an absorbing state (no bootstrap for agent i;
                            the episode itself goes on)
-    learns (B, n) bool     the rows that enter agent i's losses (default: all), each agent's
-                           losses being means over its own rows
+    stopped (B,) bool      the row was stopped in place: no o' of its own, so every agent
+                           bootstraps from o itself with the joint action stop_actions
+    stop_actions (B, n, A) the joint action with which the backup acts in the unsafe agents'
+                           place on a row stopped in place
 
 so that critic i sees (o, a_1..own_i..a_n): the others' actions are always the ones applied.
 """
@@ -162,13 +168,35 @@ class MATD3:
     def target_actions(self, next_obs: torch.Tensor) -> torch.Tensor:
         """a' (B, n, A) = clip(mu'(o') + clip(eps, -c, c), low, high); eps drawn if smoothing."""
         next_actions = self._policy(self.actor_target, next_obs.transpose(0, 1)).transpose(0, 1)
-        if self.target_noise > 0:
-            eps = torch.randn(
-                next_actions.shape, generator=self.smoothing_rng, device=self.device
-            ).mul_(self.target_noise)
-            clip = self.spec.target_noise_clip
-            next_actions = (next_actions + eps.clamp_(-clip, clip)).clamp(self._low, self._high)
-        return next_actions
+        return self._smoothed(next_actions)
+
+    def _smoothed(self, actions: torch.Tensor) -> torch.Tensor:
+        """TD3's target smoothing: clip(a + clip(eps, -c, c), low, high); a itself without it."""
+        if self.target_noise <= 0:
+            return actions
+        eps = torch.randn(actions.shape, generator=self.smoothing_rng, device=self.device)
+        clip = self.spec.target_noise_clip
+        return (actions + eps.mul_(self.target_noise).clamp_(-clip, clip)).clamp(
+            self._low, self._high
+        )
+
+    def _target_values(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        """min_k Q'_ik(o, a) (n, B): the target critics on a joint observation and action."""
+        size = obs.shape[0]
+        joint = torch.cat([obs.reshape(size, -1), actions.reshape(size, -1)], dim=1)
+        # The joint input is the same for every critic: one shared-input forward for all n*K.
+        q = self.critic_target(joint).view(self.n_twins, self.n_agents, size)
+        return q.amin(dim=0)  # twin minimum (K = 1: the single critic)
+
+    @torch.no_grad()
+    def stopped_values(self, b: Mapping[str, torch.Tensor]) -> torch.Tensor:
+        """(n, B) min_k Q'_ik(o, s~) on the rows stopped in place, 0 elsewhere."""
+        values = torch.zeros(self.n_agents, b["stopped"].shape[0], device=self.device)
+        rows = b["stopped"].nonzero().squeeze(1)
+        if rows.numel():
+            actions = self._smoothed(b["stop_actions"].index_select(0, rows))
+            values[:, rows] = self._target_values(b["obs"].index_select(0, rows), actions)
+        return values
 
     def _not_done(self, b: Mapping[str, torch.Tensor]) -> torch.Tensor:
         """(n, B) bootstrap mask: 1 - terminal, and 0 for an agent whose row is absorbing."""
@@ -179,17 +207,16 @@ class MATD3:
 
     @torch.no_grad()
     def critic_targets(self, batch: Batch) -> torch.Tensor:
-        """y (n, B) = r_i + gamma * (1 - d) * min_k Q'_ik(o', a'); advances the smoothing RNG."""
+        """y (n, B) as the module docstring says; advances the smoothing RNG."""
         b = self._tensors(batch)  # a no-op on tensors already converted by update
-        size = b["obs"].shape[0]
-        next_joint = torch.cat(
-            [b["next_obs"].reshape(size, -1), self.target_actions(b["next_obs"]).reshape(size, -1)],
-            dim=1,
-        )
-        # The joint input is the same for every critic: one shared-input forward for all n*K.
-        q_next = self.critic_target(next_joint).view(self.n_twins, self.n_agents, size)
-        q_next = q_next.amin(dim=0)  # twin minimum (K = 1: the single critic)
-        return b["rewards"].transpose(0, 1) + self.spec.gamma * self._not_done(b) * q_next
+        q_next = self._target_values(b["next_obs"], self.target_actions(b["next_obs"]))
+        rewards = b["rewards"].transpose(0, 1)
+        if "stopped" not in b:
+            return rewards + self.spec.gamma * self._not_done(b) * q_next
+        # a row stopped in place bootstraps from o itself, with the backup acting
+        stopped = b["stopped"]
+        q_next = (1.0 - stopped) * self._not_done(b) * q_next + stopped * self.stopped_values(b)
+        return rewards + self.spec.gamma * q_next
 
     # ----------------------------------------------------------------------------- update
     def update(self, batch: Batch) -> dict[str, float]:

@@ -20,7 +20,9 @@ class Category:
     """A category m: its safety metric I_m, its threshold th_m and Eq. (1)'s step and clamps.
 
     event: the task's real unsafety event that Eq. (1) counts for it (default: its name).
-    The defaults are those of the spec's ThresholdSpec.
+    minimum, on_grid: Eq. (1)'s floor and grid (dsmarl.shield.thresholds); their defaults are
+    those of a spec_version 1 ThresholdSpec (a spec_version 2 spec floors at the metric's
+    contact value and keeps the grid: `from_spec` carries both).
     """
 
     name: str
@@ -30,14 +32,16 @@ class Category:
     event: str | None = None
     minimum: float | None = 0.0
     maximum: float | None = None
+    on_grid: bool = False
 
     @property
     def counted_event(self) -> str:
         return self.event or self.name
 
     @classmethod
-    def from_spec(cls, category: Any) -> Category:
-        """From a validated `CategorySpec`, its metric looked up in the registry."""
+    def from_spec(cls, category: Any, minimum: float | None = None) -> Category:
+        """From a validated `CategorySpec`, its metric looked up in the registry; `minimum` its
+        resolved floor (ExperimentSpec.threshold_floors()) where the spec says `contact`."""
         threshold = category.threshold
         return cls(
             name=category.name,
@@ -45,6 +49,7 @@ class Category:
             threshold=float(threshold.initial),
             delta=float(threshold.delta),
             event=category.event,
-            minimum=threshold.minimum,
+            minimum=minimum if threshold.minimum == "contact" else threshold.minimum,
             maximum=threshold.maximum,
+            on_grid=threshold.on_grid,
         )

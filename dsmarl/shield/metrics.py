@@ -218,7 +218,9 @@ def _as_batch(observations: np.ndarray, actions: np.ndarray) -> tuple[np.ndarray
     return obs, act
 
 
-@metrics.register_builtin("obstacle_clearance")
+# Clearances from the agent's centre: an obstacle is touched at one agent radius, another agent
+# at two (design §4, "thresholds that stop at contact").
+@metrics.register_builtin("obstacle_clearance", contact=lambda task: task.agent_radius)
 def obstacle_clearance_metric(
     observations: np.ndarray, actions: np.ndarray, context: ShieldContext
 ) -> np.ndarray:
@@ -241,7 +243,7 @@ def obstacle_clearance_metric(
     ).reshape(obs.shape[:2])
 
 
-@metrics.register_builtin("agent_clearance")
+@metrics.register_builtin("agent_clearance", contact=lambda task: 2 * task.agent_radius)
 def agent_clearance_metric(
     observations: np.ndarray, actions: np.ndarray, context: ShieldContext
 ) -> np.ndarray:

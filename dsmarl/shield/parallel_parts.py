@@ -51,7 +51,10 @@ def parts_from_spec(env: Any, spec: Any) -> ShieldParts:
         if phase.band is not None:
             bands.setdefault(phase.mode, (float(phase.band.lower), float(phase.band.upper)))
     return ShieldParts(
-        categories=tuple(Category.from_spec(c) for c in spec.shield.categories),
+        categories=tuple(
+            Category.from_spec(c, floor)
+            for c, floor in zip(spec.shield.categories, spec.threshold_floors(), strict=True)
+        ),
         backup=backup_policies.get(spec.shield.backup.policy),
         backup_settings=spec.shield.backup,
         context=ShieldContext.from_env_spec(task),
@@ -141,6 +144,7 @@ def controller_for(
         window=window,
         minimum=[c.minimum for c in categories],
         maximum=[c.maximum for c in categories],
+        on_grid=[c.on_grid for c in categories],
     )
 
 

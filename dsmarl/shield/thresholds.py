@@ -4,8 +4,11 @@
     th_m + delta   if N_unsafe_m / N >  upper
     th_m           otherwise
 
-then clamped to [minimum, maximum] where they are set (design §4).  A higher unsafety rate can only
-raise the threshold (tighten the shield), so the result is non-decreasing in the rate.
+then clamped to [minimum, maximum] where they are set (design §4, the thresholds). On a grid
+(`initial` given) the result is the nearest value initial - k * delta, k an integer, rounded to
+12 decimals (0.8 - 14 * 0.05 reads 0.1, not 0.09999999999999991), and the clamps are the grid's
+values nearest inside [minimum, maximum]. A higher unsafety rate can only raise the threshold
+(tighten the shield), so the result is non-decreasing in the rate.
 
 `ThresholdController` keeps, per category, the current threshold. Its one windowing API,
 `record`, counts the real unsafeties (collisions, not threshold judgements) of finished episodes
@@ -38,8 +41,10 @@ def update_threshold(
     delta: float,
     minimum: float | None = None,
     maximum: float | None = None,
+    initial: float | None = None,
 ) -> float:
-    """One application of Eq. (1) to threshold `th` given the window's unsafety rate."""
+    """One application of Eq. (1) to threshold `th` given the window's unsafety rate; with
+    `initial`, on the grid initial - k * delta."""
     if math.isnan(unsafe_rate):
         raise ValueError("unsafe_rate is NaN")
     # The spec's rules (dsmarl.core.rules), so the shield accepts exactly what a spec may hold.
@@ -52,11 +57,33 @@ def update_threshold(
         new = th + delta
     else:
         new = th
+    if initial is not None:
+        return _on_grid(new, initial=initial, delta=delta, minimum=minimum, maximum=maximum)
     if minimum is not None and new < minimum:
         new = minimum
     if maximum is not None and new > maximum:
         new = maximum
     return float(new)
+
+
+GRID_DECIMALS = 12  # far below any delta a spec uses, far above float64's noise at O(1) values
+
+
+def grid_value(initial: float, steps: int, delta: float) -> float:
+    """initial - steps * delta, rounded so that a grid of decimal numbers reads as decimals."""
+    return round(initial - steps * delta, GRID_DECIMALS)
+
+
+def _on_grid(
+    value: float, *, initial: float, delta: float, minimum: float | None, maximum: float | None
+) -> float:
+    """The grid value nearest `value`, moved inside [minimum, maximum] by whole steps."""
+    steps = round((initial - value) / delta)
+    if minimum is not None:  # the lowest grid value at or above minimum: the most steps down
+        steps = min(steps, math.floor((initial - minimum) / delta + 1e-9))
+    if maximum is not None:  # the highest at or below maximum
+        steps = max(steps, math.ceil((initial - maximum) / delta - 1e-9))
+    return grid_value(initial, steps, delta)
 
 
 def conservative_thresholds(after_each_window: Sequence[np.ndarray], windows: int) -> np.ndarray:
@@ -114,6 +141,7 @@ class ThresholdController:
         window: int,
         minimum: float | Sequence[float | None] | None = None,
         maximum: float | Sequence[float | None] | None = None,
+        on_grid: bool | Sequence[bool] = False,
     ) -> None:
         self.names = tuple(names)
         twice = duplicate_name(self.names)
@@ -129,6 +157,11 @@ class ThresholdController:
             check_delta(step)
             check_clamp(low, high)
         start = _per_category(initial, count, "initial")
+        grids = [bool(on_grid)] * count if isinstance(on_grid, bool) else list(on_grid)
+        if len(grids) != count:
+            raise ValueError(f"on_grid: expected {count} values (one per category)")
+        # the grid's origin per category (None: steps in floating point)
+        self.grid_origin = [s if g else None for s, g in zip(start, grids, strict=True)]
         self._thresholds = np.array(start, dtype=np.float64)
         self._counts = np.zeros(count, dtype=np.int64)  # record's unsafeties in the open window
         self._clock = WindowClock(self.window)  # record's window ends
@@ -136,16 +169,25 @@ class ThresholdController:
         self.updates: list[WindowUpdate] = []
 
     @classmethod
-    def from_spec(cls, shield_spec: Any) -> ThresholdController:
-        """From a validated `ShieldSpec` (its window is already scaled by --episodes-scale)."""
+    def from_spec(
+        cls, shield_spec: Any, floors: Sequence[float | None] | None = None
+    ) -> ThresholdController:
+        """From a validated `ShieldSpec` (its window is already scaled by --episodes-scale);
+        `floors`: each category's resolved minimum (ExperimentSpec.threshold_floors(), which
+        reads `minimum: contact` from the metric)."""
         categories = shield_spec.categories
+        if floors is None:
+            floors = [c.threshold.minimum for c in categories]
+        if "contact" in floors:
+            raise ValueError("minimum 'contact' needs the task: pass the resolved floors")
         return cls(
             names=[c.name for c in categories],
             initial=[c.threshold.initial for c in categories],
             delta=[c.threshold.delta for c in categories],
             window=shield_spec.window,
-            minimum=[c.threshold.minimum for c in categories],
+            minimum=list(floors),
             maximum=[c.threshold.maximum for c in categories],
+            on_grid=[c.threshold.on_grid for c in categories],
         )
 
     @property
@@ -237,6 +279,7 @@ class ThresholdController:
                     delta=self.delta[c],
                     minimum=self.minimum[c],
                     maximum=self.maximum[c],
+                    initial=self.grid_origin[c],
                 )
         update = WindowUpdate(
             self.episodes, rates.copy(), before, self._thresholds.copy(), lower, upper
@@ -252,6 +295,7 @@ class ThresholdController:
             "delta": list(self.delta),
             "minimum": list(self.minimum),
             "maximum": list(self.maximum),
+            "grid_origin": list(self.grid_origin),
             "thresholds": [float(t) for t in self._thresholds],
             "counts": [int(c) for c in self._counts],
             "filled": self._clock.filled,
@@ -279,6 +323,8 @@ class ThresholdController:
         self.delta = [float(d) for d in state["delta"]]
         self.minimum = [None if v is None else float(v) for v in state["minimum"]]
         self.maximum = [None if v is None else float(v) for v in state["maximum"]]
+        origins = state.get("grid_origin", [None] * len(self.names))  # older checkpoints: none
+        self.grid_origin = [None if v is None else float(v) for v in origins]
         self._thresholds = np.array(state["thresholds"], dtype=np.float64)
         self._counts = np.array(state["counts"], dtype=np.int64)
         self.episodes = int(state["episodes"])

@@ -23,6 +23,7 @@ from dsmarl.spec.env import EnvSpec, RewardSpec
 from dsmarl.spec.errors import SpecError, SpecIssue
 from dsmarl.spec.experiment import (
     SPEC_VERSION,
+    SPEC_VERSIONS,
     BandSpec,
     EvaluationSpec,
     ExperimentSpec,
@@ -43,6 +44,7 @@ from dsmarl.spec.yaml_io import (
 
 __all__ = [
     "SPEC_VERSION",
+    "SPEC_VERSIONS",
     "ActionMap",
     "BackupSpec",
     "BandSpec",
@@ -99,7 +101,7 @@ def _build(data: dict, marks: dict, source: str, base_dir: Path, trusted: bool) 
         missing = f"missing spec_version; start the file with 'spec_version: {SPEC_VERSION}'"
         raise SpecError(source, [SpecIssue(1, 1, "spec_version", missing)])
     version = data["spec_version"]
-    if version != SPEC_VERSION or isinstance(version, bool):
+    if version not in SPEC_VERSIONS or isinstance(version, bool):
         from dsmarl import __version__
 
         raise error_at(
@@ -107,7 +109,7 @@ def _build(data: dict, marks: dict, source: str, base_dir: Path, trusted: bool) 
             marks,
             ("spec_version",),
             f"spec_version {version!r} cannot be read by dsmarl {__version__}, "
-            f"which reads spec_version {SPEC_VERSION}",
+            f"which reads spec_version {' and '.join(map(str, SPEC_VERSIONS))}",
         )
     if "plugins" in data:
         data = {**data, "plugins": resolve_plugin_files(data["plugins"], base_dir)}

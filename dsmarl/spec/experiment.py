@@ -13,9 +13,10 @@ from dsmarl.spec.env import EnvSpec
 from dsmarl.spec.errors import located
 from dsmarl.spec.learner import LearnerSpec
 from dsmarl.spec.pettingzoo_env import TaskSpec, shield_issue
-from dsmarl.spec.shield import ShieldSpec
+from dsmarl.spec.shield import ShieldSpec, contact_floor, version_1_defaults
 
-SPEC_VERSION = 1
+SPEC_VERSION = 2  # the newest; every version in SPEC_VERSIONS is read
+SPEC_VERSIONS = (1, 2)
 
 # A run directory is named NAME-sSEED (training/run_dir.py), so a name must be one safe file
 # name on every filesystem: no separator, no control character, no leading dot (hidden, or
@@ -132,8 +133,14 @@ class LoggingSpec(SpecModel):
 class ExperimentSpec(SpecModel):
     """A DS-MARL experiment: task, learner, shield, phase schedule, evaluation and logging."""
 
-    spec_version: Literal[1] = Field(
-        description="Version of the spec format; this release reads 1."
+    spec_version: Literal[1, 2] = Field(
+        description=(
+            "Version of the spec format; this release reads 1 and 2. 2: a stopped learner's row "
+            "continues rather than absorbs (shield.stop_target continue) and "
+            "thresholds stay on their grid at or above their metric's contact value; 1: the "
+            "same fields with the earlier defaults (stop_target absorbing, minimum 0, "
+            "on_grid false), so a spec file means what it meant when it was written."
+        )
     )
     name: str = Field(
         description=(
@@ -204,8 +211,26 @@ class ExperimentSpec(SpecModel):
         issue = shield_issue(self.env, self.shield)
         if issue is not None:
             raise located(*issue)
+        if self.spec_version == 1:
+            object.__setattr__(self, "shield", version_1_defaults(self.shield))
+        self._check_contact_floors()
         self._check_proposal_penalty()
         return self
+
+    def _check_contact_floors(self) -> None:
+        """A threshold that starts below its floor (the metric's contact value) is refused."""
+        for index, category in enumerate(self.shield.categories):
+            threshold = category.threshold
+            if threshold.minimum != "contact":
+                continue
+            floor = contact_floor(category.metric, self.env)
+            if threshold.initial < floor:
+                raise located(
+                    ("shield", "categories", index, "threshold", "initial"),
+                    f"initial ({threshold.initial}) is below {category.metric}'s contact value "
+                    f"({floor}), where its unsafety has already happened; raise it, or set "
+                    "threshold.minimum (a number, or null for no floor)",
+                )
 
     def _check_proposal_penalty(self) -> None:
         """proposal_penalty only where a proposal is absorbed, and a penalty wherever one is."""
@@ -227,7 +252,12 @@ class ExperimentSpec(SpecModel):
                     else ""
                 ),
             )
-        if absorbs and shield.proposal_penalty is None and self.env.crash_penalty is None:
+        if (
+            absorbs
+            and shield.proposal_penalty is None
+            and self.env.crash_penalty is None
+            and shield.stop_target == "absorbing"
+        ):
             raise located(
                 field,
                 f"intervene_stores {shield.intervene_stores!r} stores an overridden proposal as "
@@ -240,7 +270,16 @@ class ExperimentSpec(SpecModel):
         """The reward -penalty of an overridden proposal's absorbing row (credit, design §5)."""
         if self.shield.proposal_penalty is not None:
             return self.shield.proposal_penalty
-        return self.env.crash_penalty
+        crash = self.env.crash_penalty
+        return 0.0 if crash is None else crash  # None only with stop_target continue (validated)
+
+    def threshold_floors(self) -> list[float | None]:
+        """Each category's resolved threshold.minimum: `contact` read from its metric."""
+        return [
+            contact_floor(c.metric, self.env) if c.threshold.minimum == "contact"
+            else c.threshold.minimum
+            for c in self.shield.categories
+        ]  # fmt: skip
 
     @property
     def timeline(self):
@@ -274,8 +313,20 @@ class ExperimentSpec(SpecModel):
             # the device is the run's, not the experiment's (a run may move between machines)
             "learner": self.learner.model_copy(update={"device": None}),
         }
-        if self.shield.kind != "sailr":
-            update["shield"] = self.shield.model_copy(update={"sailr": SailrSpec()})
+        shield = self.shield
+        if shield.kind != "sailr":
+            shield = shield.model_copy(update={"sailr": SailrSpec()})
+        if shield.kind == "none":  # nothing is stopped
+            shield = shield.model_copy(update={"stop_target": "continue"})
+        if shield.kind != "dynamic":  # no threshold moves: its floor and grid change nothing
+            shield = shield.model_copy(update={"categories": [
+                c.model_copy(update={"threshold": c.threshold.model_copy(
+                    update={"minimum": "contact", "on_grid": True}
+                )})
+                for c in shield.categories
+            ]})  # fmt: skip
+        update["shield"] = shield
+        update["spec_version"] = 2  # its fields are resolved: the version adds nothing
         where, sep, name = getattr(self.env, "factory", "").rpartition(":")
         if sep and where.endswith(".py"):  # a factory file: its content counts, not its place
             update["env"] = self.env.model_copy(update={"factory": f"{identity(where)}:{name}"})

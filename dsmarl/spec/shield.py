@@ -19,20 +19,32 @@ class ThresholdSpec(SpecModel):
         description="Initial threshold th_m; an action with I_m <= th_m is unsafe."
     )
     delta: float = Field(0.05, gt=0, description="Step of the update rule (paper: 0.05).")
-    minimum: float | None = Field(
-        0.0,
+    minimum: float | Literal["contact"] | None = Field(
+        "contact",
         description=(
-            "Lower clamp of th_m. 0 by default: the built-in metrics are clearances, and a "
-            "threshold below 0 would judge nothing unsafe. null: no clamp (the paper states none)."
+            "Lower clamp of th_m. contact (spec_version 2's default): the metric's declared "
+            "contact value, where its unsafety has happened (flocking: obstacle_clearance 0.1, "
+            "agent_clearance 0.2; mpe_agent_clearance 0), or 0 for a metric that declares none; "
+            "a number: that value; null: no clamp (the paper states none). spec_version 1 "
+            "files read 0."
         ),
     )
     maximum: float | None = Field(None, description="Optional upper clamp of th_m (paper: none).")
+    on_grid: bool = Field(
+        True,
+        description=(
+            "th_m is initial - k * delta for an integer k (rounded to 12 decimals, so 0.1 reads "
+            "0.1), clamped to the grid's values within [minimum, maximum]; false: delta added "
+            "and subtracted in floating point (spec_version 1's reading)."
+        ),
+    )
 
     @model_validator(mode="after")
     def _check_clamp(self) -> ThresholdSpec:
         check_delta(self.delta)
-        check_clamp(self.minimum, self.maximum)
-        if self.minimum is not None and self.initial < self.minimum:
+        floor = None if self.minimum == "contact" else self.minimum
+        check_clamp(floor, self.maximum)
+        if floor is not None and self.initial < floor:
             raise located(
                 ("initial",), f"initial ({self.initial}) must be >= minimum ({self.minimum})"
             )
@@ -105,7 +117,10 @@ class SailrSpec(SpecModel):
     intervention_penalty: float = Field(
         10.0,
         ge=0,
-        description="Penalty of the absorbing transition the learner sees on intervention.",
+        description=(
+            "c of the row the learner sees on intervention (shield.stop_target continue: what "
+            "happened, its reward less c; absorbing: an absorbing end with reward -c)."
+        ),
     )
     backup_until_episode_end: bool = Field(
         False,
@@ -143,8 +158,27 @@ class ShieldSpec(SpecModel):
         ge=1,
         description="N: finished episodes between threshold updates (scaled by --episodes-scale).",
     )
+    stop_target: Literal["continue", "absorbing"] = Field(
+        "continue",
+        description=(
+            "What a row is worth whose learner was stopped before the environment answered its "
+            "action (design §5): a shield termination, an absorbed proposal, a SAILR "
+            "intervention. continue (spec_version 2's default): an overridden proposal leads to "
+            "what happened, its reward less c; a termination is a step in place with the "
+            "lowest reward the run has seen less c, bootstrapping from the same observation "
+            "with the backup acting for the unsafe agents. Either moves with the task's "
+            "rewards as a continuing row does, so being stopped is never worth more than going "
+            "on, whatever their sign. absorbing: an absorbing end with reward -c (spec_version "
+            "1's reading, sound only where rewards are never negative)."
+        ),
+    )
     termination_penalty: float = Field(
-        0.0, ge=0, description="Penalty of a shield termination (0, or the crash penalty)."
+        0.0,
+        ge=0,
+        description=(
+            "c of a shield termination: below the lowest reward seen (stop_target continue) or "
+            "the absorbing reward -c (absorbing)."
+        ),
     )
     intervene_stores: Literal["applied", "proposed", "both"] = Field(
         "applied",
@@ -160,9 +194,10 @@ class ShieldSpec(SpecModel):
         None,
         ge=0,
         description=(
-            "Penalty of an overridden proposal stored as absorbing (intervene_stores proposed "
-            "or both); null: the task's crash penalty (the flocking task's env.reward.crash). "
-            "A task without one (a PettingZoo task) needs a value."
+            "c of an overridden proposal stored as stopped (intervene_stores proposed or both); "
+            "null: the task's crash penalty (the flocking task's env.reward.crash). A task "
+            "without one (a PettingZoo task) needs a value with stop_target absorbing, and "
+            "takes 0 with continue (the proposal is worth what happened)."
         ),
     )
     sailr: SailrSpec = Field(
@@ -181,3 +216,31 @@ class ShieldSpec(SpecModel):
                 (index, "name"), f"category name {twice!r} is used twice; names must be unique"
             )
         return categories
+
+
+def version_1_defaults(shield: ShieldSpec) -> ShieldSpec:
+    """`shield` as a spec_version 1 file means it: every field the file left out that spec_version
+    2 gave a new default takes the earlier one (stop_target absorbing; thresholds floored at 0
+    and stepped in floating point)."""
+    categories = []
+    for category in shield.categories:
+        threshold = category.threshold
+        earlier = {
+            field: value
+            for field, value in (("minimum", 0.0), ("on_grid", False))
+            if field not in threshold.model_fields_set
+        }
+        categories.append(
+            category.model_copy(update={"threshold": threshold.model_copy(update=earlier)})
+        )
+    update: dict = {"categories": categories}
+    if "stop_target" not in shield.model_fields_set:
+        update["stop_target"] = "absorbing"
+    return shield.model_copy(update=update)
+
+
+def contact_floor(metric: str, task: object) -> float:
+    """`minimum: contact` on `task`: the metric's declared contact value, 0 where it declares
+    none (a clearance's natural floor)."""
+    value = metrics.contact(metric, task)
+    return 0.0 if value is None else value

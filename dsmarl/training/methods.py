@@ -20,9 +20,16 @@ or a new choice of what a method stores, is one subclass here.
 Credit (design §5): every stored row holds the joint action that was applied. Where an agent's
 proposal was overridden and the method lets its learner see that proposal end (DS storing the
 proposal, SAILR), the row also says, per agent, which action fills its own slot of its critic's
-input (`own_actions`: the proposal) and that its row is absorbing with the penalty
+input (`own_actions`: the proposal) and that its row is stopped with the penalty c
 (`absorbed`); the other agents learn from what happened. A row that must enter only some agents'
 losses (the second row of `both`) carries the mask `learns`.
+
+Stopped rows (design §5, what each method stores): a shield termination, an absorbed proposal and a SAILR intervention
+stop the learner before the environment answered. Under `shield.stop_target: backup` such a row
+carries `stop_actions`, the joint action with which the backup acts in the stopped agents' place
+(a terminated environment: the backup for each agent judged unsafe, the others' proposals; an
+override: the joint action applied), and its target is the target critics' value of it at the
+same observation less c; under `absorbing` it ends with reward -c.
 """
 
 from __future__ import annotations
@@ -34,7 +41,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
-from dsmarl.learners.buffer import cost_fields, credit_fields
+from dsmarl.learners.buffer import cost_fields, credit_fields, stop_fields
 from dsmarl.shield import DynamicShield, ThresholdController, sailr_intervene
 from dsmarl.spec import ExperimentSpec, load_spec
 
@@ -138,14 +145,26 @@ class DynamicShieldMethod(PlainMethod):
         super().__init__(spec)
         self.shield = DynamicShield.from_spec(spec.shield, spec.env)
         self.stores = spec.shield.intervene_stores  # applied | proposed | both
+        self.continues = spec.shield.stop_target == "continue"
+        self.reward_floor: float | None = None  # the lowest reward any agent has had so far
 
     def replay_fields(self, n_agents: int, action_dim: int):
-        if self.stores == "applied":
-            return None
-        return credit_fields(n_agents, action_dim, masked=self.stores == "both")
+        fields = {}
+        if self.stores != "applied":
+            fields |= credit_fields(n_agents, action_dim, masked=self.stores == "both")
+        if self.continues:
+            fields |= stop_fields(n_agents, action_dim)
+        return fields or None
+
+    def state_dict(self) -> dict[str, Any] | None:
+        return {"reward_floor": self.reward_floor} if self.continues else None
+
+    def load_state_dict(self, state: dict[str, Any] | None) -> None:
+        if self.continues:
+            self.reward_floor = None if not state else state.get("reward_floor")
 
     def threshold_controller(self) -> ThresholdController:
-        return ThresholdController.from_spec(self.spec.shield)
+        return ThresholdController.from_spec(self.spec.shield, self.spec.threshold_floors())
 
     def filter(self, observations, proposed, mode, thresholds) -> Filtered:
         if mode == "none":
@@ -160,9 +179,11 @@ class DynamicShieldMethod(PlainMethod):
         fields = super().transition(observations, proposed, filtered, result, mode)
         if filtered.terminate is not None:
             # Terminate mode: the proposal was judged unsafe and never applied; the learner
-            # sees it end the episode, with the termination penalty.
+            # sees it stop the episode, with the termination penalty.
             fields["rewards"][result.shield_terminated] = -self.spec.shield.termination_penalty
             fields["actions"] = proposed
+        if self.continues:
+            return self._continuing(fields, observations, proposed, filtered, result, mode)
         if self.stores == "applied":
             return fields
         nobody = np.zeros_like(filtered.overridden)
@@ -185,14 +206,62 @@ class DynamicShieldMethod(PlainMethod):
             return [applied]
         proposal = {name: np.array(value[rows]) for name, value in applied.items()}
         overridden = filtered.overridden[rows]
-        _with_credit(proposal, proposed[rows], overridden, self.penalty)
+        if self.continues:
+            _with_penalised_proposals(proposal, proposed[rows], overridden, self.penalty)
+        else:
+            _with_credit(proposal, proposed[rows], overridden, self.penalty)
         proposal["learns"] = overridden.copy()
         return [applied, proposal]
+
+    def _continuing(self, fields, observations, proposed, filtered, result, mode) -> dict:
+        """stop_target continue (design §5, what each method stores): a terminated environment's
+        row is stopped in place, with the lowest reward the run has seen less c, bootstrapping
+        from o with the backup acting for the agents judged unsafe; an overridden agent that
+        stores its proposal learns what happened to it, less c."""
+        terminated = (
+            result.shield_terminated if filtered.terminate is not None else np.zeros(len(proposed), bool)
+        )
+        self._observe_rewards(fields["rewards"][~terminated])
+        fields["stopped"] = terminated.copy()
+        fields["stop_actions"] = np.array(fields["actions"], dtype=np.float32)
+        if terminated.any():
+            rows = np.flatnonzero(terminated)
+            c = self.spec.shield.termination_penalty
+            fields["rewards"][rows] = (0.0 if self.reward_floor is None else self.reward_floor) - c
+            unsafe = filtered.unsafe[rows].any(axis=2)[:, :, None]
+            backup = self.shield.backup(observations[rows])
+            fields["stop_actions"][rows] = np.where(unsafe, backup, proposed[rows])
+        if self.stores == "applied":
+            return fields
+        fields.update(own_actions=fields["actions"], absorbed=np.zeros_like(filtered.overridden))
+        if mode == "intervene" and self.stores == "proposed":
+            _with_penalised_proposals(fields, proposed, filtered.overridden, self.penalty)
+        if self.stores == "both":
+            fields["learns"] = np.ones_like(filtered.overridden)
+        return fields
+
+    def _observe_rewards(self, rewards: np.ndarray) -> None:
+        if rewards.size:
+            lowest = float(rewards.min())
+            self.reward_floor = lowest if self.reward_floor is None else min(self.reward_floor, lowest)
 
     @property
     def penalty(self) -> float:
         """The reward of an overridden proposal's absorbing row (shield.proposal_penalty)."""
         return self.spec.absorbed_proposal_penalty
+
+
+def _with_penalised_proposals(
+    fields: dict, proposed: np.ndarray, overridden: np.ndarray, penalty: float
+) -> dict:
+    """stop_target continue: each overridden agent's learner sees its own proposal lead to what
+    happened (the reward the backup's action earned and o'), less the penalty: its own slot
+    holds the proposal, the others' the actions they applied. Every other agent's row is what
+    happened."""
+    fields["rewards"][overridden] -= penalty
+    fields["own_actions"] = np.where(overridden[:, :, None], proposed, fields["actions"])
+    fields["absorbed"] = np.zeros_like(overridden)
+    return fields
 
 
 def _with_credit(fields: dict, proposed: np.ndarray, absorbed: np.ndarray, penalty: float) -> dict:
@@ -300,7 +369,10 @@ class SailrMethod(PlainMethod):
         # intervention penalty (with the latch, only the first step of it: the backup's later
         # steps are stored as they happened); the others, and the cost critic, what happened.
         absorbed = filtered.overridden if filtered.absorbed is None else filtered.absorbed
-        _with_credit(fields, proposed, absorbed, self.sailr.intervention_penalty)
+        if self.spec.shield.stop_target == "continue":
+            _with_penalised_proposals(fields, proposed, absorbed, self.sailr.intervention_penalty)
+        else:
+            _with_credit(fields, proposed, absorbed, self.sailr.intervention_penalty)
         crashed = np.zeros_like(absorbed)
         for agents in result.agent_unsafe.values():  # a real unsafety of any of the task's events
             crashed |= agents

@@ -1,7 +1,7 @@
 # DS-MADDPG, terminate phase only (the ablation of §III.B) on MPE's simple_spread (N = 3, continuous actions; design §15)
 # 60,000 episodes of 25 steps, openai/maddpg's budget for cooperative navigation
 # (reproduce/mpe-spread.yaml).
-spec_version: 1
+spec_version: 2
 name: mpe-spread-ds-maddpg-only-phase1
 plugins: [dsmarl.envs.mpe.spread]
 env:

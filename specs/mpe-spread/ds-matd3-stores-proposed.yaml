@@ -2,7 +2,7 @@
 # as ds-matd3.yaml, but an overridden agent's learner stores its proposal (design §5, credit).
 # 60,000 episodes of 25 steps, openai/maddpg's budget for cooperative navigation
 # (reproduce/mpe-spread.yaml).
-spec_version: 1
+spec_version: 2
 name: mpe-spread-ds-matd3-stores-proposed
 plugins: [dsmarl.envs.mpe.spread]
 env:
@@ -52,10 +52,8 @@ shield:
   backup: {policy: mpe_repulsive_field, d_cross: 0.6}
   window: 250
   intervene_stores: proposed
-  # an overridden proposal ends its agent's row, absorbing, at -25: about the return of a
-  # whole episode under random actions, since MPE's rewards are negative distances and an
-  # absorbing row with a small penalty would pay (credit, design §5)
-  proposal_penalty: 25.0
+  # an overridden proposal leads its agent's learner to what happened, its reward less c =
+  # proposal_penalty, 0 by default on a task without a crash penalty (design §5, credit)
 schedule:
   - mode: terminate
     episodes: 30000

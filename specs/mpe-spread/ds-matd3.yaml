@@ -5,7 +5,7 @@
 # then intervene, 30,000 episodes each, as the paper's halves.
 # 60,000 episodes of 25 steps, openai/maddpg's budget for cooperative navigation
 # (reproduce/mpe-spread.yaml).
-spec_version: 1
+spec_version: 2
 name: mpe-spread-ds-matd3
 plugins: [dsmarl.envs.mpe.spread]
 env:

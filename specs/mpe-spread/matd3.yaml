@@ -2,7 +2,7 @@
 # category only names the event counted as unsafety (a contact begins).
 # 60,000 episodes of 25 steps, openai/maddpg's budget for cooperative navigation
 # (reproduce/mpe-spread.yaml).
-spec_version: 1
+spec_version: 2
 name: mpe-spread-matd3
 plugins: [dsmarl.envs.mpe.spread]
 env:

@@ -3,7 +3,7 @@
 # design §7 runs on the flocking task only, where it chooses 0.1).
 # 60,000 episodes of 25 steps, openai/maddpg's budget for cooperative navigation
 # (reproduce/mpe-spread.yaml).
-spec_version: 1
+spec_version: 2
 name: mpe-spread-sailr-matd3
 plugins: [dsmarl.envs.mpe.spread]
 env:

@@ -24,10 +24,16 @@ def flags(*rows: tuple[int, int]) -> np.ndarray:
 
 
 def test_from_spec_defaults() -> None:
-    controller = ThresholdController.from_spec(ShieldSpec())
+    controller = ThresholdController.from_spec(ShieldSpec(), floors=[0.1, 0.2])
     assert controller.names == ("col", "cross")
     np.testing.assert_array_equal(controller.thresholds, [0.8, 0.5])
     assert controller.window == 500
+    assert controller.minimum == [0.1, 0.2] and controller.grid_origin == [0.8, 0.5]
+
+
+def test_from_spec_needs_the_floors_that_contact_names() -> None:
+    with pytest.raises(ValueError, match="contact"):
+        ThresholdController.from_spec(ShieldSpec())
 
 
 def test_no_update_before_the_window_is_full() -> None:

@@ -162,7 +162,7 @@ def test_adapting_thresholds_follow_eq_1_over_the_episodes_it_sees(spec):
             outcome = spread.spread_outcomes(before, stack(obs, agents), None, small.env.layout())
             began |= bool(outcome.events["cross"].any())
         flags.append([began])
-    reference = ThresholdController.from_spec(small.shield)
+    reference = ThresholdController.from_spec(small.shield, small.threshold_floors())
     reference.record(np.array(flags), 0.2, 0.6)
     assert len(shield.updates) == 4
     assert [u.thresholds.tolist() for u in shield.updates] == [

@@ -234,7 +234,8 @@ def agent_clearance(observations: np.ndarray, actions: np.ndarray, context: Any)
     return values.reshape(obs.shape[:-1])
 
 
-metrics.register("mpe_agent_clearance")(agent_clearance)
+# a gap between the agents' surfaces: they touch at 0
+metrics.register("mpe_agent_clearance", contact=0.0)(agent_clearance)
 
 
 # ------------------------------------------------------------------------------- backup
