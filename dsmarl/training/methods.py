@@ -219,7 +219,9 @@ class DynamicShieldMethod(PlainMethod):
         from o with the backup acting for the agents judged unsafe; an overridden agent that
         stores its proposal learns what happened to it, less c."""
         terminated = (
-            result.shield_terminated if filtered.terminate is not None else np.zeros(len(proposed), bool)
+            result.shield_terminated
+            if filtered.terminate is not None
+            else np.zeros(len(proposed), bool)
         )
         self._observe_rewards(fields["rewards"][~terminated])
         fields["stopped"] = terminated.copy()
@@ -243,7 +245,9 @@ class DynamicShieldMethod(PlainMethod):
     def _observe_rewards(self, rewards: np.ndarray) -> None:
         if rewards.size:
             lowest = float(rewards.min())
-            self.reward_floor = lowest if self.reward_floor is None else min(self.reward_floor, lowest)
+            self.reward_floor = (
+                lowest if self.reward_floor is None else min(self.reward_floor, lowest)
+            )
 
     @property
     def penalty(self) -> float:

@@ -27,7 +27,13 @@ BAD_SPECS = [
         "valid integer",
     ),
     ("missing spec_version", "name: x\n", 1, "spec_version", "missing spec_version"),
-    ("unknown version", "spec_version: 3\nname: x\n", 1, "spec_version", "reads spec_version 1 and 2"),
+    (
+        "unknown version",
+        "spec_version: 3\nname: x\n",
+        1,
+        "spec_version",
+        "reads spec_version 1 and 2",
+    ),
     (
         "lower >= upper",
         HEADER

@@ -108,7 +108,9 @@ CASES = {
 @pytest.fixture
 def trainers(tiny_spec, change):
     # Built once per test; the examples never change them (each step copies the method).
-    return {name: Trainer(_spec(change, tiny_spec, case[0], **case[1])) for name, case in CASES.items()}
+    return {
+        name: Trainer(_spec(change, tiny_spec, case[0], **case[1])) for name, case in CASES.items()
+    }
 
 
 @pytest.mark.parametrize("case", list(CASES))
