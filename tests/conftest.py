@@ -13,7 +13,7 @@ def repo_root() -> Path:
 def pytest_addoption(parser):
     parser.addoption(
         "--break-learner",
-        choices=["actor-sign", "reward-free", "frozen-targets"],
+        choices=["actor-sign", "reward-free", "frozen-targets", "proposal-unseen"],
         default=None,
         help="run tests/learning with a deliberately broken learner (tests/learning/conftest.py)",
     )

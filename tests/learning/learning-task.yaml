@@ -3,7 +3,7 @@
 # two agents start just outside a large target and are paid only on success (every agent
 # inside the target, +10) or punished on a crash or on leaving the arena (-10). No progress
 # shaping: a myopic critic sees the success bonus only one step before it.
-spec_version: 1
+spec_version: 2
 name: learning-task
 seed: 0
 env:

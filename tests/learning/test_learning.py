@@ -8,6 +8,11 @@ never move, or an actor stepping up its loss instead of down each fail these tes
 with `--break-learner NAME`, tests/learning/conftest.py). The margins hold at every seed the
 task was tried at beyond the two here; the mean over two seeds keeps one unlucky seed, which
 another CPU's rounding can make of any seed, from deciding a test.
+
+One test depends on the storage rule (design §5, credit): under an intervention shield that
+overrides often, storing the proposal must leave a policy that collides less without its shield
+than storing what was applied; a proposal that never reaches its critic fails it
+(`--break-learner proposal-unseen`).
 """
 
 from __future__ import annotations
@@ -44,9 +49,9 @@ METHODS = {
         "shield": {"kind": "dynamic", "window": 50, "intervene_stores": "proposed"},
         "schedule": DS_SCHEDULE,
     },
-    # With only a success bonus to learn from, SAILR's absorbing penalty at its interventions
-    # (10 by default) outweighs it and the agents learn to stay put; 0 keeps its interventions
-    # (a few % of agent-steps here) and their absorbing rows.
+    # With only a success bonus to learn from, SAILR's penalty at its interventions (10 by
+    # default) outweighs it and the agents learn to stay put; 0 keeps its interventions (a few
+    # % of agent-steps here) and their rows of the proposal.
     "sailr": {
         "shield": {"kind": "sailr", "sailr": {"intervention_penalty": 0.0}},
         "schedule": [{"mode": "intervene", "episodes": 2500}],
@@ -126,3 +131,47 @@ def test_the_learner_beats_a_random_policy(method: str, random_policy: dict):
 def test_the_random_policy_rarely_succeeds(random_policy: dict):
     # What the margins are measured from: the task is not won by flailing.
     assert random_policy["success_rate"] < 0.1
+
+
+def storage_spec(stores: str, seed: int) -> ExperimentSpec:
+    """The task with agents that start close, under a fixed intervention shield on the agents'
+    clearance (th_cross 0.5, minimum = maximum, so Eq. (1) never moves it): about 5-15% of
+    agent-steps are overridden, and a policy that relies on the backup collides without it."""
+    data = yaml.safe_load(TASK.read_text())
+    data["env"]["start_min_separation"] = 0.25
+    fixed = {"initial": 0.5, "minimum": 0.5, "maximum": 0.5}
+    category = {"name": "cross", "metric": "agent_clearance", "threshold": fixed}
+    data["shield"] = {"kind": "dynamic", "window": 50, "intervene_stores": stores,
+                      "categories": [category]}  # fmt: skip
+    data["schedule"] = [
+        {"mode": "intervene", "episodes": 2500, "band": {"lower": 0.0, "upper": 0.5}}
+    ]
+    data["seed"] = seed
+    return ExperimentSpec.model_validate(data)
+
+
+UNSAFETY_MARGIN = (
+    0.3  # storing the proposal: unshielded unsafety below storing the applied's by this
+)
+
+
+def test_storing_the_proposal_teaches_what_the_shield_prevented():
+    """Storing what was applied teaches a learner nothing of the proposals the shield replaced,
+    so without its shield it collides; storing the proposal (what happened, less the crash
+    penalty) teaches it. Measured: applied 0.505 / 0.52 at seeds 0 / 1, proposed 0.0 / 0.0; with
+    the proposal kept from its critic (--break-learner proposal-unseen) 0.81 / 0.245."""
+    unsafety = {}
+    for stores in ("applied", "proposed"):
+        rates = []
+        for seed in SEEDS:
+            trainer = Trainer(storage_spec(stores, seed))
+            while not trainer.finished:
+                trainer.step()
+            unshielded = trainer.method.without_shield()
+            result = evaluate(
+                trainer.learner, trainer.spec.env, unshielded, np.zeros(0),
+                EVALUATION_EPISODES, EVALUATION_SEED,
+            )  # fmt: skip
+            rates.append(result["unsafety_rate"])
+        unsafety[stores] = rates
+    assert np.mean(unsafety["proposed"]) <= np.mean(unsafety["applied"]) - UNSAFETY_MARGIN, unsafety
