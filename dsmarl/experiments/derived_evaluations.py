@@ -35,14 +35,37 @@ def execution_shield_results(
                 results[extra.label].append(None)  # a failed run: reported as missing
                 continue
             cache = budget.execution_shield_cache(slug(extra.label), seed)
-            if not cache.exists():
+            if not _cache_holds(cache, policy, shield):
                 evaluation = evaluate_run(
                     policy, shield_from=shield, final_thresholds=extra.final_thresholds
                 )
                 evaluation["seed"] = seed
+                evaluation["runs_finished"] = _finished(policy, shield)
                 budget.write_cache(cache, _run_paths(evaluation, cache.parent, relative_path))
             results[extra.label].append(_run_paths(read_json(cache), cache.parent, _joined))
     return results
+
+
+def _finished(policy: Path, shield: Path) -> list[str | None]:
+    """When the policy's and the shield's runs finished (their manifests): what a cached
+    evaluation of them was made from."""
+    return [(RunDir(run).manifest() or {}).get("finished") for run in (policy, shield)]
+
+
+def _cache_holds(cache: Path, policy: Path, shield: Path) -> bool:
+    """A cached evaluation of this policy under this shield, made from these very runs: the same
+    run directories, and (where it recorded them) the same finishing times, so a run moved away
+    or trained again in its place is evaluated again."""
+    if not cache.exists():
+        return False
+    cached = _run_paths(read_json(cache), cache.parent, _joined)
+    made_from = [cached.get("run", ""), cached.get("shield", {}).get("from", "")]
+    same_runs = [Path(p).resolve() for p in made_from] == [
+        Path(policy).resolve(),
+        Path(shield).resolve(),
+    ]
+    stamp = cached.get("runs_finished")
+    return same_runs and (stamp is None or stamp == _finished(policy, shield))
 
 
 def _run_paths(evaluation: dict, directory: Path, convert) -> dict:

@@ -469,3 +469,27 @@ def test_a_recipe_with_precision_steps_reports_the_shields_precision(local_runs:
     cached = sorted(p.name for p in (local_runs / "test" / "precision").iterdir())
     assert cached == ["tiny-ds-s0-k2.json", "tiny-ds-s1-k2.json"]
     assert "### Shield precision" in (report_dir / "report.md").read_text()
+
+
+def test_a_cached_execution_shield_evaluation_holds_only_for_the_runs_it_was_made_from(tmp_path):
+    """A DS run moved away (or trained again in its place) is evaluated again, not read from a
+    cache of the run that was there before."""
+    import json
+
+    from dsmarl.experiments.derived_evaluations import _cache_holds
+
+    runs = {name: tmp_path / name for name in ("plain-s0", "ds-s0", "ds-absorbing-s0")}
+    for name, run in runs.items():
+        run.mkdir()
+        (run / "manifest.json").write_text(json.dumps({"finished": f"2026-12-01 {name}"}))
+    cache = tmp_path / "execution-shield" / "plain-execution-shield-s0.json"
+    cache.parent.mkdir()
+    made = {"run": "../plain-s0", "shield": {"from": "../ds-absorbing-s0"}}
+    cache.write_text(json.dumps(made))  # an older cache: no finishing times
+    assert _cache_holds(cache, runs["plain-s0"], runs["ds-absorbing-s0"])
+    assert not _cache_holds(cache, runs["plain-s0"], runs["ds-s0"])
+    stamped = {**made, "runs_finished": ["2026-12-01 plain-s0", "2026-12-01 ds-absorbing-s0"]}
+    cache.write_text(json.dumps(stamped))
+    assert _cache_holds(cache, runs["plain-s0"], runs["ds-absorbing-s0"])
+    (runs["ds-absorbing-s0"] / "manifest.json").write_text(json.dumps({"finished": "later"}))
+    assert not _cache_holds(cache, runs["plain-s0"], runs["ds-absorbing-s0"])
