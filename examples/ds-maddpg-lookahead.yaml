@@ -1,6 +1,6 @@
 # DS-MADDPG with a third, user-defined category: obstacles judged three steps ahead.
 # `dsmarl spec validate examples/ds-maddpg-lookahead.yaml`
-spec_version: 1
+spec_version: 2
 name: ds-maddpg-lookahead
 plugins: [lookahead.py]          # relative to this file; or an importable module name
 shield:
@@ -10,4 +10,4 @@ shield:
     - name: col-ahead
       metric: obstacle_lookahead  # registered by lookahead.py
       event: col                  # counts real obstacle collisions in N_unsafe
-      threshold: {initial: 0.6, delta: 0.05, minimum: 0.05}
+      threshold: {initial: 0.6, delta: 0.05}  # floored at the metric's contact value, 0.1

@@ -12,7 +12,8 @@ from dsmarl.spec import register_metric
 HORIZON = 3
 
 
-@register_metric("obstacle_lookahead")
+# Measured from the agent's centre to an obstacle's edge: contact at one agent radius.
+@register_metric("obstacle_lookahead", contact=lambda task: task.agent_radius)
 def obstacle_lookahead(observations: np.ndarray, actions: np.ndarray, context) -> np.ndarray:
     """(B, n, D) observations and (B, n, 2) actions -> (B, n) metric, vectorized with numpy."""
     layout = context.layout

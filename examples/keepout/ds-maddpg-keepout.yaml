@@ -2,7 +2,7 @@
 # targets without entering a ball at the origin. One category, `zone`, counting the task's own
 # event `zone`; a 3-D force per agent. `dsmarl train examples/keepout/ds-maddpg-keepout.yaml`
 # (about 2 minutes on one core; docs/pettingzoo.md).
-spec_version: 1
+spec_version: 2
 name: keepout-ds-maddpg
 plugins: [keepout.py]              # relative to this file: registers the metric, backup, outcomes
 env:

@@ -111,7 +111,7 @@ def predicted_position(observations: np.ndarray, actions: np.ndarray, context) -
     return observations[..., layout["position"]] + velocity * context.dt
 
 
-@register_metric("zone_clearance")
+@register_metric("zone_clearance", contact=0.0)  # a distance from the zone's surface
 def zone_clearance(observations: np.ndarray, actions: np.ndarray, context) -> np.ndarray:
     """I_zone: the predicted distance from the zone's surface after the step, (B, n)."""
     to_zone = observations[..., context.layout["zone"]]
