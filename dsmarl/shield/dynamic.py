@@ -21,6 +21,7 @@ import numpy as np
 from dsmarl.core.registry import backup_policies, metrics
 from dsmarl.shield import builtin_verdicts
 from dsmarl.shield.backup import repulsive_field, repulsive_where
+from dsmarl.shield.contract import checked_backup, checked_metric
 from dsmarl.shield.metrics import agent_clearance_metric, obstacle_clearance_metric
 from dsmarl.shield.prior_knowledge import ShieldContext
 
@@ -53,6 +54,8 @@ class DynamicShield:
         backup_spec: Any,
         context: ShieldContext,
         events: Sequence[str] | None = None,
+        metric_names: Sequence[str] | None = None,
+        backup_name: str | None = None,
     ) -> None:
         if not categories:
             raise ValueError("a dynamic shield needs at least one category")
@@ -61,6 +64,11 @@ class DynamicShield:
         # events[c]: the environment's real-unsafety signal counted for category c.
         self.events = tuple(events) if events is not None else self.names
         self.backup_function = backup
+        # the registered names, for messages (a shield built from Python has its functions')
+        self.metric_names = tuple(
+            metric_names or (getattr(f, "__name__", "?") for f in self.metric_functions)
+        )
+        self.backup_name = backup_name or getattr(backup, "__name__", "?")
         self.backup_spec = backup_spec
         self.context = context
         self._fused_args = self._fused_arguments()
@@ -112,6 +120,8 @@ class DynamicShield:
             shield_spec.backup,
             ShieldContext.from_env_spec(env_spec),
             events=[c.event or c.name for c in shield_spec.categories],
+            metric_names=[c.metric for c in shield_spec.categories],
+            backup_name=shield_spec.backup.policy,
         )
 
     def evaluate(self, observations: np.ndarray, actions: np.ndarray) -> np.ndarray:
@@ -120,20 +130,18 @@ class DynamicShield:
         act = np.ascontiguousarray(actions, dtype=np.float64)
         values = np.empty((*obs.shape[:2], len(self.names)))
         for c, function in enumerate(self.metric_functions):
-            values[:, :, c] = function(obs, act, self.context)
+            metric = self.metric_names[c]
+            values[:, :, c] = checked_metric(
+                function(obs, act, self.context), self.names[c], metric, c, obs.shape[:2]
+            )
         return values
 
     def backup(self, observations: np.ndarray) -> np.ndarray:
         """The backup policy's action for every (environment, agent): (B, n, A)."""
         obs = np.ascontiguousarray(observations, dtype=np.float64)
-        actions = np.asarray(self.backup_function(obs, self.context, self.backup_spec))
+        actions = self.backup_function(obs, self.context, self.backup_spec)
         expected = (*obs.shape[:2], self.context.action_dim)
-        if actions.shape != expected:
-            raise ValueError(
-                f"the backup policy returned actions of shape {actions.shape}; (B, n, A) = "
-                f"{expected} expected"
-            )
-        return actions
+        return checked_backup(actions, self.backup_name, expected)
 
     def apply(
         self,

@@ -402,9 +402,13 @@ def build_method(spec: ExperimentSpec) -> PlainMethod:
 
 
 def check_spec(path: str | Path) -> ExperimentSpec:
-    """`dsmarl spec validate`: load a spec and build its method (its shield), as `train` would."""
+    """`dsmarl spec validate`: load a spec and build its method (its shield), as `train` would,
+    and try its shield's plugins on the task's first observations."""
+    from dsmarl.training.shield_probe import probe_spec_file
+
     spec = load_spec(path)
     build_method(spec)
+    probe_spec_file(spec, path)
     return spec
 
 

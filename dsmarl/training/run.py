@@ -42,8 +42,12 @@ class UnresolvableBandWarning(UserWarning):
 def prepare_spec(
     path: str | Path, seed: int | None = None, episodes_scale: float = 1.0
 ) -> ExperimentSpec:
-    """Load a spec file, override its seed, scale its episodes; raise SpecError on bad input."""
+    """Load a spec file, override its seed, scale its episodes; raise SpecError on bad input
+    (its shield's plugins tried on the task's first observations too)."""
+    from dsmarl.training.shield_probe import probe_spec_file
+
     spec = load_spec(path)
+    probe_spec_file(spec, path)
     if seed is not None:
         # Validated like the file's own seed (model_copy alone would skip validation).
         spec = type(spec).model_validate({**spec.model_dump(), "seed": seed})

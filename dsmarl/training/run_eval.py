@@ -15,6 +15,7 @@ import numpy as np
 from dsmarl.envs import make_vec_env
 from dsmarl.shield import DynamicShield, conservative_thresholds
 from dsmarl.spec import EnvSpec, ExperimentSpec, ShieldSpec
+from dsmarl.spec.shield import contact_floor
 from dsmarl.training.checkpoints import read_tensor_file
 from dsmarl.training.greedy_evaluation import evaluate, evaluation_seed
 from dsmarl.training.methods import DynamicShieldMethod, PlainMethod, build_learner, build_method
@@ -103,6 +104,8 @@ def _dynamic_filter(shield_spec: ShieldSpec, spec: ExperimentSpec, thresholds: d
         )
     for category in shield_spec.categories:
         floor, ceiling = category.threshold.minimum, category.threshold.maximum
+        if floor == "contact":  # the metric's contact value on this (the policy's) task
+            floor = contact_floor(category.metric, spec.env)
         value = thresholds[category.name]
         if (floor is not None and value < floor) or (ceiling is not None and value > ceiling):
             raise RunInputError(

@@ -101,7 +101,7 @@ def test_a_backup_of_the_wrong_size_and_a_spec_with_parts_are_refused():
         backup=planar_backup, categories=[Category("zone", keepout.zone_clearance, 9.0)]
     )
     env.reset(seed=0)
-    with pytest.raises(ValueError, match=r"backup policy returned actions of shape \(1, 4, 2\)"):
+    with pytest.raises(ValueError, match=r"backup policy 'planar_backup' returned actions of shape \(1, 4, 2\)"):
         env.step(towards_the_zone(1, seed=0)[0])
     with pytest.raises(ValueError, match="not both"):
         ShieldedParallelEnv(raw_env(), SPEC, backup=keepout.zone_escape)
