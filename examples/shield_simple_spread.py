@@ -44,7 +44,7 @@ def play(env, episodes: int) -> dict[str, float]:
             after = np.stack([observations[a] for a in agents])[None]
             contact |= bool(spread_outcomes(before, after, [infos], layout).events["cross"].any())
             agent_steps += len(agents)
-            overridden += sum(infos[a].get("shield", {}).get("overridden", False) for a in agents)
+            overridden += sum(infos[a].get("shield_overridden", False) for a in agents)
         episodes_with_contact += contact
     return {
         "episodes with a contact": episodes_with_contact / episodes,

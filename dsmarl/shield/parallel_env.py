@@ -18,7 +18,7 @@ or from a spec whose `env` describes the task (the YAML path builds the same obj
     env = ShieldedParallelEnv(KeepOutEnv(), "examples/keepout/ds-maddpg-keepout.yaml")
     observations, infos = env.reset(seed=0)
     observations, rewards, terminations, truncations, infos = env.step(actions)
-    infos["agent_0"]["shield"]  # {"overridden": bool, "unsafe": ("zone",), "terminated": bool}
+    infos["agent_0"]["shield_overridden"]  # bool; also shield_terminated, shield_unsafe_zone
 
 Each step converts the agents' proposed actions to forces (the task's action map), judges them
 with the categories at the current thresholds (`DynamicShield.apply`, the trainer's own
@@ -31,8 +31,11 @@ shield step) and then
   every agent is terminated, with reward -termination_penalty, and the observations (and the
   environment's own infos) are those the actions were proposed from.
 
-The wrapped environment's infos are kept in every mode, the shield's report under the key
-"shield". With `adapt=True` the thresholds follow Eq. (1) over windows of `window` finished
+The wrapped environment's infos are kept in every mode, and each agent's carries the shield's
+report as flat, typed entries, the same keys at reset and at every step (so that a library that
+builds a spec from the first infos, TorchRL's PettingZooWrapper, carries them): `shield_overridden`
+(its action was replaced by the backup's), `shield_terminated` (the shield ended the episode) and,
+per category m, `shield_unsafe_<m>` (judged unsafe by threshold), each a bool. With `adapt=True` the thresholds follow Eq. (1) over windows of `window` finished
 episodes, counting each category's real unsafety events from the task's outcome function
 (`ThresholdController.record`, as in training); an episode cut short by `reset` is not counted.
 """
@@ -59,8 +62,6 @@ from dsmarl.shield.thresholds import WindowUpdate
 from dsmarl.spec import ExperimentSpec, load_spec
 
 __all__ = ["ShieldedParallelEnv"]
-
-SHIELD_INFO = "shield"  # the key of the shield's report in each agent's info dict
 
 
 class ShieldedParallelEnv(ParallelEnv):
@@ -185,7 +186,8 @@ class ShieldedParallelEnv(ParallelEnv):
         self._last_infos = infos
         self._episode_unsafe[:] = False
         self._ended_by_shield = False
-        return observations, infos
+        nothing = self._report(False, [False] * len(self._names))
+        return observations, {a: {**infos.get(a, {}), **nothing} for a in observations}
 
     def step(self, actions: dict[str, Any]):
         if self._observations is None:
@@ -219,7 +221,7 @@ class ShieldedParallelEnv(ParallelEnv):
         self._last_infos = infos
         flags, judged = overridden.tolist(), decision.unsafe[0].tolist()
         infos = {
-            agent: {**infos[agent], SHIELD_INFO: self._report(flags[i], judged[i])}
+            agent: {**infos[agent], **self._report(flags[i], judged[i])}
             for i, agent in enumerate(agents)
             if agent in infos
         }
@@ -260,10 +262,11 @@ class ShieldedParallelEnv(ParallelEnv):
         return self.action_map.to_action(zero).astype(self.action_spaces[agent].dtype)
 
     def _report(self, overridden: bool, unsafe: list[bool], terminated: bool = False) -> dict:
-        judged = ()
-        if True in unsafe:
-            judged = tuple(name for name, flag in zip(self._names, unsafe, strict=True) if flag)
-        return {"overridden": overridden, "unsafe": judged, "terminated": terminated}
+        """One agent's flat report: plain bools, the same keys whatever happened."""
+        report = {"shield_overridden": bool(overridden), "shield_terminated": bool(terminated)}
+        for name, flag in zip(self._names, unsafe, strict=True):
+            report[f"shield_unsafe_{name}"] = bool(flag)
+        return report
 
     def _terminate(self, live: list[str], unsafe: np.ndarray):
         """Terminate mode: the episode ends before the unsafe actions are applied."""
@@ -274,7 +277,7 @@ class ShieldedParallelEnv(ParallelEnv):
         infos = {
             a: {
                 **self._last_infos.get(a, {}),
-                SHIELD_INFO: self._report(False, judged[agents.index(a)], True),
+                **self._report(False, judged[agents.index(a)], True),
             }
             for a in live
         }

@@ -66,7 +66,7 @@ def play(env, episodes: int) -> dict[str, float]:
             after = np.stack([observations[a] for a in agents])[None]
             inside |= bool(keepout_outcomes(before, after, [infos], layout).events["zone"].any())
             agent_steps += len(agents)
-            overridden += sum(infos[a].get("shield", {}).get("overridden", False) for a in agents)
+            overridden += sum(infos[a].get("shield_overridden", False) for a in agents)
         entered += inside
     return {
         "episodes with a zone entry": entered / episodes,

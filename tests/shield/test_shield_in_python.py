@@ -72,7 +72,7 @@ def test_it_gives_the_trajectory_of_the_yaml_built_shield(tmp_path):
                 assert one.keys() == other.keys()
                 for agent in one:
                     assert np.array_equal(one[agent], other[agent]) or one[agent] == other[agent]
-            overridden += sum(info["shield"]["overridden"] for info in a[4].values())
+            overridden += sum(info["shield_overridden"] for info in a[4].values())
             if not from_python.agents:
                 break
     assert overridden > 0
@@ -87,8 +87,8 @@ def test_terminate_mode_keeps_the_wrapped_environments_infos():
         *_, infos = env.step(actions)
         if not env.agents:
             break
-    assert all(info["shield"]["terminated"] for info in infos.values())
-    assert {name for info in infos.values() for name in info["shield"]["unsafe"]} == {"zone"}
+    assert all(info["shield_terminated"] for info in infos.values())
+    assert any(info["shield_unsafe_zone"] for info in infos.values())  # what ended it
     # the environment's own, from the step the actions were proposed at
     assert all("in_zone" in info for info in infos.values())
 
@@ -101,7 +101,9 @@ def test_a_backup_of_the_wrong_size_and_a_spec_with_parts_are_refused():
         backup=planar_backup, categories=[Category("zone", keepout.zone_clearance, 9.0)]
     )
     env.reset(seed=0)
-    with pytest.raises(ValueError, match=r"backup policy 'planar_backup' returned actions of shape \(1, 4, 2\)"):
+    with pytest.raises(
+        ValueError, match=r"backup policy 'planar_backup' returned actions of shape \(1, 4, 2\)"
+    ):
         env.step(towards_the_zone(1, seed=0)[0])
     with pytest.raises(ValueError, match="not both"):
         ShieldedParallelEnv(raw_env(), SPEC, backup=keepout.zone_escape)

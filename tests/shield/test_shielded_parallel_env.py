@@ -62,9 +62,9 @@ def test_the_trajectory_differs_from_the_raw_one_exactly_where_the_shield_acts(s
             unsafe = spread.agent_clearance(stack(obs, agents), proposed, context)[0] <= threshold
             obs, rewards, _, _, infos = shield.step(actions)
             raw_obs, raw_rewards, _, _, _ = raw.step(actions)
-            reported = [infos[a]["shield"] for a in agents]
-            assert [r["overridden"] for r in reported] == unsafe.tolist()
-            assert [r["unsafe"] for r in reported] == [("cross",) if u else () for u in unsafe]
+            assert [infos[a]["shield_overridden"] for a in agents] == unsafe.tolist()
+            assert [infos[a]["shield_unsafe_cross"] for a in agents] == unsafe.tolist()
+            assert not any(infos[a]["shield_terminated"] for a in agents)
             if not diverged and not unsafe.any():
                 # no override so far: the very same actions reached the same environment
                 for a in agents:
@@ -102,7 +102,7 @@ def test_an_override_applies_the_backup_in_mpes_encoding(spec):
             spread.repulsive_field(before, shield.shield.context, spec.shield.backup)
         )
         for i, a in enumerate(agents):
-            if infos[a]["shield"]["overridden"]:
+            if infos[a]["shield_overridden"]:
                 np.testing.assert_array_equal(applied[a], backup[0, i].astype(np.float32))
                 assert applied[a].dtype == np.float32
             else:
@@ -120,7 +120,7 @@ def test_no_override_below_every_clearance_leaves_the_trajectory_bit_for_bit(spe
             expected = raw.step(actions)
             for a in shield.possible_agents:
                 np.testing.assert_array_equal(obs[a], expected[0][a])
-                assert not infos[a]["shield"]["overridden"]
+                assert not infos[a]["shield_overridden"]
             assert (rewards, terminations, truncations) == expected[1:4]
 
 
@@ -136,7 +136,7 @@ def test_terminate_mode_ends_the_episode_before_the_unsafe_actions(spec):
         next_obs, rewards, terminations, truncations, infos = shield.step(actions)
         if unsafe.any():
             assert all(terminations.values()) and not any(truncations.values())
-            assert all(infos[a]["shield"]["terminated"] for a in agents)
+            assert all(infos[a]["shield_terminated"] for a in agents)
             assert rewards == {a: -spec.shield.termination_penalty for a in agents}
             for a in agents:  # the observations the refused actions were proposed from
                 np.testing.assert_array_equal(next_obs[a], obs[a])
