@@ -24,7 +24,7 @@ _HOMES = {
     "MATD3": "matd3",
     "Batch": "matd3",
     "learner_class": "matd3",
-    "resolve_device": "matd3",
+    "resolve_device": "setup",
     "StackedMLP": "networks",
     "clip_group_grad_norms_": "networks",
     "group_grad_norms": "networks",
@@ -36,9 +36,10 @@ if TYPE_CHECKING:
     from dsmarl.learners.buffer import ReplayBuffer, cost_fields, credit_fields
     from dsmarl.learners.cost_critic import CostCritic
     from dsmarl.learners.errors import DeviceError, NonFiniteError
-    from dsmarl.learners.matd3 import MADDPG, MATD3, Batch, learner_class, resolve_device
+    from dsmarl.learners.matd3 import MADDPG, MATD3, Batch, learner_class
     from dsmarl.learners.networks import StackedMLP, clip_group_grad_norms_, group_grad_norms
     from dsmarl.learners.noise import add_gaussian_noise, exploration_sigma
+    from dsmarl.learners.setup import resolve_device
 
 
 def __getattr__(name: str) -> Any:

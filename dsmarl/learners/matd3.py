@@ -41,47 +41,22 @@ so that critic i sees (o, a_1..own_i..a_n): the others' actions are always the o
 from __future__ import annotations
 
 import copy
-import warnings
 from collections.abc import Mapping
 
 import numpy as np
 import torch
 
-from dsmarl.learners.errors import DeviceError, NonFiniteError
+from dsmarl.learners.errors import NonFiniteError
+from dsmarl.learners.learner_state import LearnerCheckpoint
 from dsmarl.learners.networks import StackedMLP, clip_group_grad_norms_
 from dsmarl.learners.noise import add_gaussian_noise
+from dsmarl.learners.setup import learner_seeds, resolve_device
 from dsmarl.spec.learner import LearnerSpec
 
 Batch = Mapping[str, "np.ndarray | torch.Tensor"]
 
 
-def resolve_device(name: str) -> torch.device:
-    """The torch device `name` (cpu, cuda, cuda:N), or DeviceError if this machine has none."""
-    try:
-        device = torch.device(name)
-    except RuntimeError:
-        raise DeviceError(f"--device {name!r}: expected cpu, cuda or cuda:N") from None
-    if device.type not in ("cpu", "cuda"):
-        raise DeviceError(f"--device {name!r}: expected cpu, cuda or cuda:N")
-    if device.type == "cuda" and not torch.cuda.is_available():
-        raise DeviceError(
-            f"--device {name}: torch sees no CUDA device here (torch {torch.__version__}, built "
-            f"with CUDA {torch.version.cuda}); use --device cpu"
-        )
-    return device
-
-
-def _seeds(seed: int) -> tuple[int, int, np.random.Generator]:
-    """Independent streams from one run seed: weight init, target smoothing, exploration."""
-    init, smoothing, explore = np.random.SeedSequence(seed).spawn(3)
-    return (
-        int(init.generate_state(1, np.uint64)[0] >> 1),
-        int(smoothing.generate_state(1, np.uint64)[0] >> 1),
-        np.random.default_rng(explore),
-    )
-
-
-class MATD3:
+class MATD3(LearnerCheckpoint):
     """Batched MATD3 / MADDPG learner for n agents; see the module docstring for the equations."""
 
     def __init__(
@@ -104,7 +79,7 @@ class MATD3:
 
         self._set_action_bounds(action_low, action_high)
 
-        init_seed, smoothing_seed, self.np_rng = _seeds(seed)
+        init_seed, smoothing_seed, self.np_rng = learner_seeds(seed)
         init = torch.Generator().manual_seed(init_seed)
         joint_dim = n_agents * (obs_dim + action_dim)
         hidden = spec.hidden_sizes
@@ -366,55 +341,6 @@ class MATD3:
             raise NonFiniteError(
                 f"a network parameter became non-finite at step {self.critic_steps}"
             )
-
-    # ----------------------------------------------------------------------------- state
-    def state_dict(self) -> dict[str, object]:
-        """Everything needed to continue exactly: networks, targets, optimizers, counters, RNGs."""
-        state: dict[str, object] = {
-            "shape": (self.n_agents, self.obs_dim, self.action_dim, self.n_twins),
-            "actor": self.actor.state_dict(),
-            "critic": self.critic.state_dict(),
-            "actor_target": self.actor_target.state_dict(),
-            "critic_target": self.critic_target.state_dict(),
-            "actor_optimizer": self.actor_optimizer.state_dict(),
-            "critic_optimizer": self.critic_optimizer.state_dict(),
-            "critic_steps": self.critic_steps,
-            "actor_steps": self.actor_steps,
-            "np_rng": copy.deepcopy(self.np_rng.bit_generator.state),
-            "smoothing_rng": self.smoothing_rng.get_state(),
-        }
-        return copy.deepcopy(state)  # a snapshot, not views of the live tensors
-
-    def load_state_dict(self, state: Mapping[str, object]) -> None:
-        shape = (self.n_agents, self.obs_dim, self.action_dim, self.n_twins)
-        if tuple(state["shape"]) != shape:
-            raise ValueError(f"checkpoint shape {tuple(state['shape'])} != learner shape {shape}")
-        self.actor.load_state_dict(state["actor"])
-        self.critic.load_state_dict(state["critic"])
-        self.actor_target.load_state_dict(state["actor_target"])
-        self.critic_target.load_state_dict(state["critic_target"])
-        self.actor_optimizer.load_state_dict(state["actor_optimizer"])
-        self.critic_optimizer.load_state_dict(state["critic_optimizer"])
-        self.critic_steps = int(state["critic_steps"])
-        self.actor_steps = int(state["actor_steps"])
-        self.np_rng.bit_generator.state = copy.deepcopy(state["np_rng"])
-        self._set_smoothing_state(state["smoothing_rng"])
-
-    def _set_smoothing_state(self, saved: torch.Tensor) -> None:
-        """The target-smoothing generator's state; one saved on another kind of device (a CUDA
-        generator's state is not a CPU one's) seeds this device's generator from it instead."""
-        try:
-            self.smoothing_rng.set_state(saved)
-        except RuntimeError:
-            warnings.warn(
-                f"the checkpoint's target-smoothing generator belongs to another kind of device; "
-                f"the run continues on {self.device} with one seeded from it (its numbers are "
-                "not an uninterrupted run's)",
-                RuntimeWarning,
-                stacklevel=3,
-            )
-            seed = int.from_bytes(bytes(saved.to(torch.uint8).tolist())[:8], "little") >> 1
-            self.smoothing_rng.manual_seed(seed)
 
 
 MADDPG_SETTINGS = {"twin_critics": False, "policy_delay": 1, "target_noise": 0.0}

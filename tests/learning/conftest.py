@@ -53,6 +53,6 @@ def broken_learner(request, monkeypatch):
     elif broken == "frozen-targets":
         monkeypatch.setattr(StackedMLP, "soft_update_from", lambda self, source, tau: None)
     elif broken == "proposal-unseen":
-        original = methods._with_penalised_proposals
-        monkeypatch.setattr(methods, "_with_penalised_proposals", _proposal_unseen(original))
+        original = methods.with_penalised_proposals
+        monkeypatch.setattr(methods, "with_penalised_proposals", _proposal_unseen(original))
     yield broken
