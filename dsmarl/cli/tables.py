@@ -24,9 +24,11 @@ def print_rates(columns: dict[str, dict], title: str) -> None:
     table.add_column("rate")
     for name in columns:
         table.add_column(name, justify="right")
-    # The task's rates (its events and own ends among them), in the order evaluations give them.
+    # The task's rates in the order evaluations give them: its own ends, and each event's
+    # unsafety rate (unsafety_rate_<event>) beside the combined one.
     first = next(iter(columns.values()))
-    keys = [key for key in first if key.endswith("_rate")] + ["mean_return", "mean_length"]
+    rates = [key for key in first if key.endswith("_rate") or key.startswith("unsafety_rate_")]
+    keys = rates + ["mean_return", "mean_length"]
     for key in keys:
         table.add_row(key, *(f"{c[key]:.3f}" for c in columns.values()))
     console.print(table)

@@ -177,7 +177,14 @@ def test_storing_the_proposal_trains_on_a_pettingzoo_task(tmp_path: Path, tiny_s
     assert {row["mode"] for row in rows} == {"terminate", "intervene"}
     assert any(float(row["intervention_rate"]) > 0 for row in rows if row["mode"] == "intervene")
     assert RunDir(tmp_path / "run").evaluation()["shielded"]["episodes"] == 20
-    # Without the penalty the same spec is refused, naming the field (exit 2).
-    spec_file.write_text(spec_text.replace("  proposal_penalty: 25.0\n", ""))
+    # Without the penalty: under stop_target continue the proposal leads to what happened (c
+    # 0); absorbing needs one, and the same spec is refused, naming the field (exit 2).
+    without = spec_text.replace("  proposal_penalty: 25.0\n", "")
+    spec_file.write_text(without)
+    assert CliRunner().invoke(app, ["spec", "validate", str(spec_file)]).exit_code == 0
+    assert load_spec(spec_file).absorbed_proposal_penalty == 0.0
+    spec_file.write_text(
+        without.replace("  window: 250\n", "  window: 250\n  stop_target: absorbing\n")
+    )
     refused = CliRunner().invoke(app, ["spec", "validate", str(spec_file)])
     assert refused.exit_code == 2 and "shield.proposal_penalty" in refused.output
