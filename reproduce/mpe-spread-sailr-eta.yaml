@@ -10,6 +10,10 @@
 #
 # The chosen eta is written into specs/mpe-spread/sailr-maddpg.yaml and sailr-matd3.yaml, whose
 # runs at the published budget are reproduce/mpe-spread.yaml's SAILR rows.
+# Result (docs/results/eta-rule/mpe-spread-sailr-eta/report.md): every candidate is below the
+# plain learner's total unsafety (MADDPG 0.409, MATD3 0.404, means over the two seeds); eta 0.1
+# covers the most landmarks for both (MADDPG 0.104 against 0.051 at eta 0.03 and 0.038 at 0.01;
+# MATD3 0.094 against 0.054 and 0.022), so both SAILR rows use eta 0.1.
 # `dsmarl reproduce mpe-spread-sailr-eta --budget eta-rule --jobs 2 --threads 1 --out docs/results`
 recipe_version: 1
 name: mpe-spread-sailr-eta

@@ -1,6 +1,7 @@
 # SAILR-MATD3 on MPE's simple_spread (N = 3, continuous actions; design §15): SAILR's cost-advantage
-# rule with the repulsive backup in MPE's action encoding, at eta 0.03 (the fair-SAILR rule of
-# design §7 runs on the flocking task only, where it chooses 0.1).
+# rule with the repulsive backup in MPE's action encoding, at eta 0.1, the value the
+# fair-SAILR rule of reproduce/mpe-spread-sailr-eta.yaml chose for this learner on this task
+# (seeds 100 and 101, a quarter of the budget; design §7).
 # 60,000 episodes of 25 steps, openai/maddpg's budget for cooperative navigation
 # (reproduce/mpe-spread.yaml).
 spec_version: 2
@@ -47,7 +48,7 @@ learner:
   noise: {decay_episodes: 30000}
 shield:
   kind: sailr
-  sailr: {eta: 0.03}
+  sailr: {eta: 0.1}
   categories:
     - name: cross
       metric: mpe_agent_clearance
