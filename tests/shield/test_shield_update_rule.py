@@ -157,3 +157,54 @@ def test_constant_rate_drifts_linearly(th0, band, delta, steps, where) -> None:
     for _ in range(steps):
         th = update_threshold(th, rate, lower=lower, upper=upper, delta=delta)
     assert th == pytest.approx(th0 + slope * steps * delta, abs=1e-9)
+
+
+# -- on the grid (spec_version 2): initial - k * delta, floored at the contact value ------------
+
+DECIMALS = st.integers(1, 20).map(lambda n: n / 20)  # 0.05 .. 1.0, the numbers specs use
+
+
+def test_fourteen_steps_of_005_from_08_read_01_on_the_grid() -> None:
+    th_float, th_grid = 0.8, 0.8
+    for _ in range(14):
+        th_float = update_threshold(th_float, 0.0, **PHASE1)
+        th_grid = update_threshold(th_grid, 0.0, **PHASE1, initial=0.8)
+    assert th_float == 0.09999999999999991 != 0.1  # repeated subtraction drifts off the grid
+    assert th_grid == 0.1 and repr(th_grid) == "0.1"
+
+
+@given(
+    initial=DECIMALS,
+    delta=st.sampled_from([0.01, 0.02, 0.05, 0.1]),
+    floor=st.sampled_from([None, 0.0, 0.1, 0.2, 0.43]),
+    rates=st.lists(st.sampled_from([0.0, 0.045, 1.0]), max_size=60),
+)
+def test_on_the_grid_every_threshold_is_initial_less_whole_steps_at_or_above_its_floor(
+    initial, delta, floor, rates
+) -> None:
+    if floor is not None and floor > initial:
+        floor = None
+    th = initial
+    for rate in rates:
+        before = th
+        th = update_threshold(
+            th, rate, **{**PHASE1, "delta": delta}, minimum=floor, initial=initial
+        )
+        steps = round((initial - th) / delta)
+        assert th == round(initial - steps * delta, 12)  # on the grid, exactly
+        assert math.isclose(th, initial - steps * delta, abs_tol=1e-9)
+        if floor is not None:
+            assert th >= floor - 1e-12  # never below the floor
+        # Eq. (1)'s direction, one step at a time, except where the floor holds it
+        moved = round((before - th) / delta)
+        expected = {0.0: 1, 0.045: 0, 1.0: -1}[rate]
+        assert moved == expected or (floor is not None and moved < expected)
+
+
+@given(initial=DECIMALS, delta=st.sampled_from([0.02, 0.05]))
+def test_a_floor_off_the_grid_holds_at_the_grid_value_above_it(initial, delta) -> None:
+    floor = initial - 2.5 * delta  # half-way between two grid values
+    th = initial
+    for _ in range(10):
+        th = update_threshold(th, 0.0, **{**PHASE1, "delta": delta}, minimum=floor, initial=initial)
+    assert th == round(initial - 2 * delta, 12) > floor
