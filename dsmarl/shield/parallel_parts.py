@@ -16,6 +16,8 @@ from dsmarl.core.rules import check_band
 from dsmarl.shield.category import Category
 from dsmarl.shield.prior_knowledge import ShieldContext
 from dsmarl.shield.thresholds import ThresholdController
+from dsmarl.spec.pettingzoo_probe import box_space_problem
+from dsmarl.spec.shield import BackupSpec
 
 # outcomes(observations (B, n, D), next_observations (B, n, D), infos, layout) -> StepOutcomes
 Outcomes = Callable[[np.ndarray, np.ndarray, Sequence[Mapping], Any], Any]
@@ -81,6 +83,11 @@ def parts_from_python(
     agents = list(env.possible_agents)
     space = env.action_space(agents[0])
     for agent in agents:
+        for what, agent_space in (("observation", env.observation_space(agent)),
+                                  ("action", env.action_space(agent))):  # fmt: skip
+            problem = box_space_problem(agent, what, agent_space)
+            if problem is not None:
+                raise ValueError(problem)
         why = action_map.mismatch(env.action_space(agent))
         if why is not None:
             raise ValueError(f"the action map cannot drive {agent}'s actions: {why}")
@@ -101,7 +108,7 @@ def parts_from_python(
     return ShieldParts(
         categories=tuple(categories),
         backup=backup,
-        backup_settings=backup_settings,
+        backup_settings=backup_spec_of(backup, backup_settings),
         context=context,
         action_map=action_map,
         outcomes=None if outcomes is None else task_outcomes,
@@ -109,6 +116,21 @@ def parts_from_python(
         termination_penalty=float(termination_penalty),
         bands={},
     )
+
+
+def backup_spec_of(backup: Callable, settings: Any) -> BackupSpec:
+    """The `settings` a backup receives, the same kind of object on both routes: a spec's
+    `shield.backup` (a BackupSpec); from Python, `backup_settings` given as a BackupSpec as it
+    is, or as a mapping of numbers as its `options`."""
+    if isinstance(settings, BackupSpec):
+        return settings
+    if settings is not None and not isinstance(settings, Mapping):
+        raise TypeError(
+            f"backup_settings must be a mapping of names to numbers (the backup reads them as "
+            f"settings.options) or a BackupSpec, got {type(settings).__name__}"
+        )
+    name = getattr(backup, "__name__", "backup")
+    return BackupSpec.model_construct(policy=name, options=dict(settings or {}))
 
 
 def check_matches(env: Any, task: Any) -> None:

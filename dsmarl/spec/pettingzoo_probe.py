@@ -96,7 +96,6 @@ def _probe(factory: str, kwargs: Mapping[str, Any], action_map: Any) -> TaskShap
 
 
 def _check_env(env: Any, factory: str, action_map: Any) -> TaskShape:
-    from gymnasium.spaces import Box
     from pettingzoo import ParallelEnv
 
     if not isinstance(env, ParallelEnv):
@@ -114,12 +113,9 @@ def _check_env(env: Any, factory: str, action_map: Any) -> TaskShape:
             ("observation", env.observation_space(agent), obs_shapes),
             ("action", env.action_space(agent), action_shapes),
         ):
-            if not isinstance(space, Box) or len(space.shape) != 1:
-                raise ProbeError(
-                    ("factory",),
-                    f"the {what} space of {agent} is {space}; a PettingZoo task needs 1-D Box "
-                    f"{what} spaces (for MPE, pass continuous_actions: true)",
-                )
+            problem = box_space_problem(agent, what, space)
+            if problem is not None:
+                raise ProbeError(("factory",), problem)
             shapes.add(space.shape)
         why = action_map.mismatch(env.action_space(agent))
         if why is not None:
@@ -135,6 +131,19 @@ def _check_env(env: Any, factory: str, action_map: Any) -> TaskShape:
             )
     steps = _play_one_episode(env, agents)
     return TaskShape(agents, obs_shapes.pop()[0], action_shapes.pop(), steps)
+
+
+def box_space_problem(agent: str, what: str, space: Any) -> str | None:
+    """Why `space`, agent's observation or action space, cannot be a task's (None: it can):
+    both routes (a spec's probe, ShieldedParallelEnv from Python) say it in these words."""
+    from gymnasium.spaces import Box
+
+    if isinstance(space, Box) and len(space.shape) == 1:
+        return None
+    return (
+        f"the {what} space of {agent} is {space}; a PettingZoo task needs 1-D Box {what} "
+        "spaces (for MPE, pass continuous_actions: true)"
+    )
 
 
 def _play_one_episode(env: Any, agents: tuple[str, ...]) -> int:

@@ -134,3 +134,60 @@ def test_the_probe_draws_from_no_stream_of_the_run():
         np.testing.assert_array_equal(
             data[: first.buffer.size], second.buffer.data[name][: second.buffer.size]
         )
+
+
+def test_both_routes_refuse_a_discrete_action_space_in_the_same_words(tmp_path):
+    """From Python, a Discrete action space failed inside the action map ('Discrete' object has
+    no attribute 'low'); both routes now say what a spec's probe says."""
+    from mpe2 import simple_spread_v4
+
+    from dsmarl.shield import Category, ShieldedParallelEnv
+    from dsmarl.spec.pettingzoo_probe import box_space_problem
+
+    discrete = simple_spread_v4.parallel_env(N=3, continuous_actions=False)
+    expected = box_space_problem("agent_0", "action", discrete.action_space("agent_0"))
+    assert expected is not None and "Discrete" in expected
+    with pytest.raises(ValueError) as python_route:
+        ShieldedParallelEnv(
+            discrete, categories=[Category("cross", lambda o, a, c: o[..., 0], threshold=0.1)],
+            backup=lambda o, c, s: np.zeros((*o.shape[:2], 2)),
+        )  # fmt: skip
+    assert str(python_route.value) == expected
+    text = (ROOT / "specs" / "mpe-spread" / "ds-maddpg.yaml").read_text()
+    spec = tmp_path / "discrete.yaml"
+    text = text.replace("continuous_actions: true", "continuous_actions: false")
+    spec.write_text(text.replace("  kernel: mpe_spread\n", ""))  # mpe2's own environments
+    result = CliRunner().invoke(app, ["spec", "validate", str(spec)])
+    assert result.exit_code == 2 and expected in " ".join(result.output.split())
+
+
+def test_a_backup_gets_a_backup_spec_on_both_routes():
+    """settings.options holds a Python route's backup_settings, as it holds a spec's
+    shield.backup.options."""
+    seen = []
+
+    def escape(observations, context, settings):
+        seen.append(settings)
+        return keepout_module().zone_escape(observations, context, settings)
+
+    from dsmarl.shield import Category, ShieldedParallelEnv
+    from dsmarl.spec.shield import BackupSpec
+
+    module = keepout_module()
+    env = ShieldedParallelEnv(
+        module.KeepOutEnv(n_agents=3, dims=3, max_steps=10, zone_radius=1.3),
+        categories=[Category("zone", module.zone_clearance, threshold=5.0)],  # always unsafe
+        backup=escape, backup_settings={"push": 2.0},
+        observation={"velocity": (0, 3), "position": (3, 6), "zone": (6, 9), "target": (9, 12)},
+        constants={"zone_radius": 1.3, "target_radius": 0.4},
+        motion={"dt": 0.1, "damping": 0.25, "sensitivity": 3.0, "mass": 1.0, "max_speed": 1.0},
+    )  # fmt: skip
+    env.reset(seed=0)
+    env.step({a: np.zeros(3, np.float32) for a in env.possible_agents})
+    assert seen and isinstance(seen[0], BackupSpec) and seen[0].options == {"push": 2.0}
+
+
+def keepout_module():
+    from dsmarl.spec.plugins import import_file
+
+    return import_file(KEEPOUT / "keepout.py")
