@@ -118,8 +118,11 @@ def test_each_verdict_is_the_rule_recomputed_from_eval_json(report_dir: Path):
         tested.append(claim)
         differences.append(float(left.mean() - right.mean()) - margin)
         p_values.append(float(result.pvalue))
-    # a one-seed report (the SAILR eta sweep) has no test; any other must test some claim
-    assert tested or len(report["seeds"]) < 2, "no claim of the report has a test"
+    # a report without claims (a rule's candidates: the SAILR eta sweeps) or of one seed has no
+    # test; any other must test some claim
+    assert tested or not report["claims"] or len(report["seeds"]) < 2, (
+        "no claim of the report has a test"
+    )
     for claim, difference, p in zip(tested, differences, _holm(p_values), strict=True):
         expected = "undecided"
         if p < 0.05:
