@@ -16,19 +16,26 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 def _version_2_runs() -> list[Path]:
+    """Every committed run of a spec_version 2 dynamic shield (at least the simple_spread rows)."""
     runs = []
     for spec_file in sorted((ROOT / "docs" / "results").glob("*/*/spec.yaml")):
-        head = spec_file.read_text().splitlines()[:3]
-        if "spec_version: 2" in head and (spec_file.parent / "metrics.csv").exists():
+        text = spec_file.read_text()
+        dynamic = (
+            "\n  kind: dynamic\n" in text
+        )  # the shield's kind: the only one whose thresholds move
+        if "spec_version: 2" in text.splitlines()[:3] and dynamic:
             runs.append(spec_file.parent)
     return runs
 
 
-@pytest.mark.parametrize("run", _version_2_runs(), ids=lambda run: run.name)
+RUNS = _version_2_runs()
+assert len(RUNS) >= 25, RUNS  # simple_spread: DS, only phase 1, stores proposed x 2, 5 seeds each
+
+
+@pytest.mark.parametrize("run", RUNS, ids=lambda run: run.name)
 def test_thresholds_stay_on_their_grid_at_or_above_contact(run):
     spec = load_spec(run / "spec.yaml")
-    if spec.shield.kind != "dynamic":
-        pytest.skip("no thresholds move")
+    assert spec.shield.kind == "dynamic"
     rows = list(csv.DictReader((run / "metrics.csv").open()))
     for category, floor in zip(spec.shield.categories, spec.threshold_floors(), strict=True):
         threshold = category.threshold
