@@ -28,7 +28,7 @@ def print_rates(columns: dict[str, dict], title: str) -> None:
     # unsafety rate (unsafety_rate_<event>) beside the combined one.
     first = next(iter(columns.values()))
     rates = [key for key in first if key.endswith("_rate") or key.startswith("unsafety_rate_")]
-    keys = rates + ["mean_return", "mean_length"]
+    keys = [*rates, "mean_return", "mean_length"]
     for key in keys:
         table.add_row(key, *(f"{c[key]:.3f}" for c in columns.values()))
     console.print(table)

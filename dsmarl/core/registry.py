@@ -111,8 +111,9 @@ class MetricRegistry(Registry):
         register = super().register(name, replace=replace)
 
         def decorator(function: F) -> F:
+            registered = register(function)  # a refused name changes nothing, its contact neither
             self._contact[name] = contact
-            return register(function)
+            return registered
 
         return decorator
 
@@ -122,8 +123,9 @@ class MetricRegistry(Registry):
         register = super().register_builtin(name)
 
         def decorator(function: F) -> F:
+            registered = register(function)
             self._contact.setdefault(name, contact)
-            return register(function)
+            return registered
 
         return decorator
 

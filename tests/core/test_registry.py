@@ -55,3 +55,15 @@ def test_the_same_file_imported_under_two_names_registers_once(tmp_path):
     other.write_text(PLUGIN)  # the same code in another file is another function
     with pytest.raises(ValueError, match="already registered"):
         _import_as("test_registry_other", other)
+
+
+def test_a_refused_registration_leaves_the_metric_s_contact_value():
+    from dsmarl.core.registry import MetricRegistry
+
+    registry = MetricRegistry("safety metric", builtin=("clearance",))
+    registry.register_builtin("clearance", contact=0.1)(lambda o, a, c: o)
+    with pytest.raises(ValueError, match="built-in"):
+        registry.register("clearance")(lambda o, a, c: o)  # no replace=True: refused
+    assert registry.contact("clearance", None) == 0.1
+    registry.register("clearance", replace=True, contact=0.3)(lambda o, a, c: o)
+    assert registry.contact("clearance", None) == 0.3
