@@ -8,6 +8,7 @@ import csv
 from pathlib import Path
 
 import pytest
+from optional_packages import mpe_marked
 
 from dsmarl.shield.thresholds import grid_value
 from dsmarl.spec import load_spec
@@ -32,7 +33,7 @@ RUNS = _version_2_runs()
 assert len(RUNS) >= 25, RUNS  # simple_spread: DS, only phase 1, stores proposed x 2, 5 seeds each
 
 
-@pytest.mark.parametrize("run", RUNS, ids=lambda run: run.name)
+@pytest.mark.parametrize("run", mpe_marked(RUNS, ids=lambda run: run.name))
 def test_thresholds_stay_on_their_grid_at_or_above_contact(run):
     spec = load_spec(run / "spec.yaml")
     assert spec.shield.kind == "dynamic"

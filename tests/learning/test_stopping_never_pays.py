@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from optional_packages import needs_mpe2
 
 from dsmarl.spec import load_spec
 from dsmarl.training import train
@@ -23,6 +24,7 @@ pytestmark = pytest.mark.slow  # about 20 s of training
 SPEC = Path(__file__).with_name("spread-termination.yaml")
 
 
+@needs_mpe2
 def test_only_phase_1_does_not_learn_to_be_terminated(tmp_path):
     spec = load_spec(SPEC)
     assert spec.shield.stop_target == "continue"

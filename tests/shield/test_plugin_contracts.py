@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from optional_packages import needs_mpe2
 from typer.testing import CliRunner
 
 from dsmarl.cli import app
@@ -136,6 +137,7 @@ def test_the_probe_draws_from_no_stream_of_the_run():
         )
 
 
+@needs_mpe2
 def test_both_routes_refuse_a_discrete_action_space_in_the_same_words(tmp_path):
     """From Python, a Discrete action space failed inside the action map ('Discrete' object has
     no attribute 'low'); both routes now say what a spec's probe says."""
