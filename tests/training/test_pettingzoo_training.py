@@ -188,3 +188,17 @@ def test_storing_the_proposal_trains_on_a_pettingzoo_task(tmp_path: Path, tiny_s
     )
     refused = CliRunner().invoke(app, ["spec", "validate", str(spec_file)])
     assert refused.exit_code == 2 and "shield.proposal_penalty" in refused.output
+
+
+def test_a_spec_version_2_run_resumes_to_the_uninterrupted_numbers(
+    killed_mid_episode, tmp_path: Path
+):
+    """Under stop_target continue a termination's row reads the lowest reward the run has seen
+    so far: a resumed run must restore it from its checkpoint to give the same numbers."""
+    spec_path = HERE / "tiny-mpe-ds-v2.yaml"
+    assert load_spec(spec_path).shield.stop_target == "continue"
+    reference = tmp_path / "reference"
+    train(load_spec(spec_path), reference, threads=1)
+    rows = RunDir(reference).metric_rows()
+    assert all(float(row["shield_termination_rate"]) > 0 for row in rows[5:])
+    killed_mid_episode(spec_path, tmp_path / "run", reference)
