@@ -34,6 +34,8 @@ Batch format (numpy arrays or tensors; B transitions, n agents, D obs dim, A act
                            bootstraps from o itself with the joint action stop_actions
     stop_actions (B, n, A) the joint action with which the backup acts in the unsafe agents'
                            place on a row stopped in place
+    learns (B, n) bool     the rows that enter agent i's losses (default: all), each agent's
+                           losses being means over its own rows
 
 so that critic i sees (o, a_1..own_i..a_n): the others' actions are always the ones applied.
 """
